@@ -1,0 +1,46 @@
+# The one developer interface. `make test` and `make train` create the virtual environment
+# themselves on a fresh machine (only Python and pip needed).
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+export RL_WARNINGS := 0
+export PYTHONWARNINGS := ignore::DeprecationWarning
+
+.PHONY: install test test-slow train tb bench lint format clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	# torch first, pinned, so pip takes the local CPU wheel instead of downloading a CUDA build
+	$(PY) -m pip install -q "torch==2.13.0" || $(PY) -m pip install -q "torch>=2.9,<2.14"
+	$(PY) -m pip install -q -e ".[dev]"
+	touch $(STAMP)
+
+install: $(STAMP)  ## create .venv and install the package with its dev tools
+
+test: $(STAMP)  ## the fast test suite (what CI runs)
+	$(PY) -m pytest
+
+test-slow: $(STAMP)  ## the slow tests too
+	$(PY) -m pytest -m "slow or not slow"
+
+train: $(STAMP)  ## train the paper's system on 8x8 with 2 UAVs, local networks, 5 seeds
+	$(PY) -m uavswarm.train map=8x8 uavs=2 mode=local $(ARGS)
+
+tb: $(STAMP)  ## TensorBoard on outputs/
+	$(VENV)/bin/tensorboard --logdir outputs
+
+bench: $(STAMP)  ## speed figures (environment, training)
+	$(PY) -m uavswarm.bench $(ARGS)
+
+lint: $(STAMP)  ## ruff
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: $(STAMP)
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

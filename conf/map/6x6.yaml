@@ -1,0 +1,11 @@
+# The paper's 6x6 map (Puente-Castro et al.); '.' free, '#' obstacle, row 0 at the top.
+name: "6x6"
+path: null
+grid:
+  - ".#..#."
+  - ".#..#."
+  - "......"
+  - "......"
+  - ".#..#."
+  - ".#..#."
+starts: null  # null = every UAV on (0,0), as in the paper; or a list of [row, col], one per UAV

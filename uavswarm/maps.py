@@ -1,0 +1,198 @@
+"""Grid maps: the paper's five, user files, start cells and validation.
+
+A map is a rectangle of cells, ``.`` free and ``#`` obstacle, row 0 at the top. The paper's maps
+live in ``conf/map/<name>.yaml`` (the Hydra config group doubles as the map library); user maps
+are text files in ASCII or in the authors' numeric format (rows of 0/1 numbers, 1 = free).
+Every problem is raised as :class:`~uavswarm.errors.MapError` with a one-line message.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from uavswarm.errors import MapError
+
+MAP_CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf" / "map"
+PAPER_MAPS = ("5x5", "6x6", "7x7", "8x8", "9x9")
+
+Cell = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Map:
+    """A validated grid map with one start cell per UAV.
+
+    Attributes:
+        name: short name (``"8x8"`` or a file's stem).
+        grid: rows as strings, ``.`` free and ``#`` obstacle.
+        starts: one ``(row, col)`` per UAV.
+    """
+
+    name: str
+    grid: list[str]
+    starts: list[Cell]
+
+    @property
+    def height(self) -> int:
+        return len(self.grid)
+
+    @property
+    def width(self) -> int:
+        return len(self.grid[0])
+
+    @property
+    def free_cells(self) -> int:
+        """Number of free (coverable) cells."""
+        return sum(row.count(".") for row in self.grid)
+
+    def is_free(self, row: int, col: int) -> bool:
+        return 0 <= row < self.height and 0 <= col < self.width and self.grid[row][col] == "."
+
+    def to_dict(self) -> dict:
+        """The JSON form used in ``results.json`` and ``plan.json``."""
+        return {"name": self.name, "grid": list(self.grid), "starts": [list(s) for s in self.starts]}
+
+
+def parse_grid(text: str, source: str = "map") -> list[str]:
+    """Parse map text in ASCII (``.``/``#``) or numeric (0/1 per cell, 1 = free) form."""
+    lines = [line.strip() for line in text.splitlines()]
+    lines = [line for line in lines if line]
+    if not lines:
+        raise MapError(f"{source}: the map is empty")
+    numeric = all(_is_number(tok) for tok in _tokens(lines[0]))
+    rows = []
+    for number, line in enumerate(lines, start=1):
+        rows.append(_numeric_row(line, number, source) if numeric else _ascii_row(line, number, source))
+    widths = {len(row) for row in rows}
+    if len(widths) > 1:
+        counts = ", ".join(f"row {i} has {len(r)}" for i, r in enumerate(rows, start=1) if len(r) != len(rows[0]))
+        raise MapError(f"{source}: ragged rows: row 1 has {len(rows[0])} cells but {counts}")
+    return rows
+
+
+def _tokens(line: str) -> list[str]:
+    return [tok for tok in re.split(r"[\s,;]+", line) if tok]
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _numeric_row(line: str, number: int, source: str) -> str:
+    cells = []
+    for tok in _tokens(line):
+        value = float(tok) if _is_number(tok) else None
+        if value not in (0.0, 1.0):
+            raise MapError(f"{source}: line {number}: unknown value {tok!r} (numeric maps use 1 = free, 0 = obstacle)")
+        cells.append("." if value == 1.0 else "#")
+    return "".join(cells)
+
+
+def _ascii_row(line: str, number: int, source: str) -> str:
+    bad = sorted(set(line) - {".", "#"})
+    if bad:
+        shown = ", ".join(repr(c) for c in bad)
+        raise MapError(f"{source}: line {number}: unknown character {shown} (use '.' free, '#' obstacle)")
+    return line
+
+
+def make_map(name: str, grid: Sequence[str], n_uavs: int = 1, starts: Sequence[Sequence[int]] | None = None) -> Map:
+    """Validate ``grid`` and ``starts`` and build a :class:`Map` for ``n_uavs`` UAVs.
+
+    ``starts`` may be None (every UAV on (0,0), as in the paper), one cell (shared by all UAVs)
+    or one cell per UAV.
+    """
+    if not isinstance(n_uavs, int) or isinstance(n_uavs, bool) or n_uavs < 1:
+        raise MapError(f"the number of UAVs must be a positive integer, got {n_uavs!r}")
+    grid = parse_grid("\n".join(grid or []), name)
+    layout = Map(name, grid, [])
+    if layout.free_cells == 0:
+        raise MapError(f"{name}: the map has no free cell")
+    cells = _start_cells(name, layout, n_uavs, starts)
+    unreachable = _unreachable(layout, cells)
+    if unreachable:
+        shown = ", ".join(f"({r},{c})" for r, c in unreachable[:5])
+        more = f" and {len(unreachable) - 5} more" if len(unreachable) > 5 else ""
+        raise MapError(f"{name}: {len(unreachable)} free cell(s) cannot be reached from any start: {shown}{more}")
+    return Map(name, grid, cells)
+
+
+def _start_cells(name: str, layout: Map, n_uavs: int, starts: Sequence[Sequence[int]] | None) -> list[Cell]:
+    if starts is None:
+        starts = [(0, 0)]
+    starts = list(starts)
+    if len(starts) == 2 and all(isinstance(v, int) for v in starts):
+        starts = [starts]  # a single [row, col] pair
+    if len(starts) not in (1, n_uavs):
+        raise MapError(f"{name}: {len(starts)} start cells given for {n_uavs} UAV(s); give one or one per UAV")
+    cells = []
+    for start in starts:
+        if len(start) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) for v in start):
+            raise MapError(f"{name}: a start cell must be [row, col] integers, got {list(start)!r}")
+        row, col = int(start[0]), int(start[1])
+        if not (0 <= row < layout.height and 0 <= col < layout.width):
+            raise MapError(f"{name}: start ({row},{col}) is off the {layout.height}x{layout.width} map")
+        if not layout.is_free(row, col):
+            raise MapError(f"{name}: start ({row},{col}) is on an obstacle")
+        cells.append((row, col))
+    return cells * n_uavs if len(cells) == 1 else cells
+
+
+def _unreachable(layout: Map, starts: list[Cell]) -> list[Cell]:
+    seen = set(starts)
+    queue = deque(starts)
+    while queue:
+        row, col = queue.popleft()
+        for dr, dc in ((-1, 0), (0, 1), (1, 0), (0, -1)):
+            nxt = (row + dr, col + dc)
+            if nxt not in seen and layout.is_free(*nxt):
+                seen.add(nxt)
+                queue.append(nxt)
+    return [
+        (r, c) for r in range(layout.height) for c in range(layout.width) if layout.is_free(r, c) and (r, c) not in seen
+    ]
+
+
+def read_map_file(path: str | Path) -> list[str]:
+    """Read a map file (ASCII or numeric) into grid rows."""
+    path = Path(path)
+    if not path.is_file():
+        raise MapError(f"map file not found: {path}")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise MapError(f"cannot read map file {path}: {error}") from None
+    return parse_grid(text, str(path))
+
+
+def load_map(name_or_path: str | Path, n_uavs: int = 1, starts: Sequence[Sequence[int]] | None = None) -> Map:
+    """Load one of the paper's maps by name (``"5x5"`` ... ``"9x9"``) or a map file by path."""
+    name = str(name_or_path)
+    if name in PAPER_MAPS:
+        config = yaml.safe_load((MAP_CONFIG_DIR / f"{name}.yaml").read_text())
+        return make_map(name, config["grid"], n_uavs, starts if starts is not None else config.get("starts"))
+    path = Path(name)
+    if not path.exists() and path.suffix == "" and "/" not in name:
+        known = ", ".join(PAPER_MAPS)
+        raise MapError(f"unknown map {name!r}: use one of {known} or the path of a map file")
+    return make_map(path.stem, read_map_file(path), n_uavs, starts)
+
+
+def map_from_config(name: str | None, path: str | None, grid: Sequence[str] | None, n_uavs: int, starts) -> Map:
+    """Build a map from the ``map`` config group: an inline grid, or a file when ``path`` is set."""
+    if path:
+        rows = read_map_file(path)
+        return make_map(name or Path(path).stem, rows, n_uavs, starts)
+    if not grid:
+        raise MapError("the map config has neither a grid nor a path (use map=<name> or map=file map.path=FILE)")
+    return make_map(name or "map", list(grid), n_uavs, starts)
