@@ -1,0 +1,2 @@
+# One network shared by all UAVs (memories: see fidelity.global_memory).
+name: global

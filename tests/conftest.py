@@ -1,0 +1,30 @@
+"""Shared test helpers: compose the real Hydra config into a TrainConfig."""
+
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from uavswarm.config import TrainConfig, train_config_from_dict
+
+CONF = Path(__file__).resolve().parent.parent / "conf"
+
+
+def compose_dict(overrides: list[str], config_name: str = "config") -> dict:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose(config_name=config_name, overrides=overrides)
+    return OmegaConf.to_container(cfg, resolve=False)
+
+
+def make_config(*overrides: str) -> TrainConfig:
+    """The TrainConfig that ``python -m uavswarm.train <overrides>`` would run."""
+    values = compose_dict(["progress=false", *overrides])
+    values.pop("hydra", None)
+    return train_config_from_dict(values)
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    torch.set_num_threads(1)

@@ -1,0 +1,76 @@
+"""Seed-batched networks: Keras initialisation, per-seed independence, routing, save/load."""
+
+import math
+
+import torch
+
+from uavswarm.nets import SeedBatchedMLP, SwarmQNetwork, load_swarm, save_swarm
+
+
+def test_keras_default_initialisation():
+    net = SeedBatchedMLP([0, 1], [243, 1013, 4], "relu", "softmax")
+    w = net.weights[0]
+    limit = math.sqrt(6 / (243 + 1013))
+    assert w.shape == (2, 243, 1013)
+    assert w.abs().max() <= limit and w.abs().max() > 0.99 * limit
+    # uniform on [-limit, limit]: variance limit^2 / 3
+    assert abs(w.var().item() - limit**2 / 3) < 0.02 * limit**2
+    assert all(torch.count_nonzero(b) == 0 for b in net.biases)
+
+
+def test_a_seeds_weights_do_not_depend_on_the_batch():
+    alone = SeedBatchedMLP([3], [20, 8, 4], stream=1)
+    batched = SeedBatchedMLP([0, 1, 2, 3, 4], [20, 8, 4], stream=1)
+    for a, b in zip(alone.parameters(), batched.parameters()):
+        assert torch.equal(a[0], b[3])
+    other_stream = SeedBatchedMLP([3], [20, 8, 4], stream=2)
+    assert not torch.equal(alone.weights[0], other_stream.weights[0])
+
+
+def test_forward_applies_each_seeds_weights():
+    net = SeedBatchedMLP([0, 1], [5, 7, 4], "relu", "linear")
+    x = torch.randn(2, 3, 5)
+    out = net(x)
+    for s in range(2):
+        want = torch.relu(x[s] @ net.weights[0][s] + net.biases[0][s]) @ net.weights[1][s] + net.biases[1][s]
+        assert torch.allclose(out[s], want, atol=1e-6)
+
+
+def test_softmax_output_sums_to_one():
+    net = SeedBatchedMLP([0], [5, 7, 4], "relu", "softmax")
+    out = net(torch.randn(1, 9, 5))
+    assert torch.allclose(out.sum(-1), torch.ones(1, 9)) and (out > 0).all()
+
+
+def test_reinitialise_changes_only_the_given_seeds():
+    net = SeedBatchedMLP([0, 1, 2], [5, 7, 4])
+    before = [p.detach().clone() for p in net.parameters()]
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(1.0)
+    net.reinitialise(torch.tensor([False, True, False]))
+    for p, b in zip(net.parameters(), before):
+        assert torch.equal(p[0], b[0] + 1) and torch.equal(p[2], b[2] + 1)
+        if p.dim() == 3 and p.shape[-2] > 1:
+            assert not torch.equal(p[1], b[1])  # a fresh draw, not the old weights
+
+
+def test_swarm_routes_each_uav_to_its_network():
+    local = SwarmQNetwork([SeedBatchedMLP([0], [6, 5, 4], stream=i) for i in range(3)], 3)
+    obs = torch.randn(1, 3, 1, 2, 3)
+    out = local(obs)
+    for i in range(3):
+        assert torch.allclose(out[:, i], local.nets[i](obs[:, i].flatten(1)[:, None])[:, 0])
+    shared = SwarmQNetwork([SeedBatchedMLP([0], [6, 5, 4])], 3)
+    same = torch.randn(1, 1, 1, 2, 3).expand(1, 3, 1, 2, 3)
+    out = shared(same)
+    assert torch.equal(out[:, 0], out[:, 1]) and torch.equal(out[:, 1], out[:, 2])
+
+
+def test_save_and_load_round_trip(tmp_path):
+    qnet = SwarmQNetwork([SeedBatchedMLP([4, 7], [6, 5, 4], "tanh", "softmax", stream=i) for i in range(2)], 2)
+    save_swarm(qnet, tmp_path / "n.pt", "local", 2)
+    loaded, meta = load_swarm(tmp_path / "n.pt")
+    obs = torch.randn(2, 2, 1, 2, 3)
+    assert torch.equal(loaded(obs), qnet(obs))
+    assert meta["seeds"] == [4, 7] and meta["mode"] == "local"

@@ -1,0 +1,75 @@
+"""``python -m uavswarm.train`` as a user runs it: outputs, summary, and one-line errors."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = {**os.environ, "RL_WARNINGS": "0", "PYTHONWARNINGS": "ignore"}
+
+
+def train(*args, cwd=ROOT):
+    return subprocess.run(
+        [sys.executable, "-m", "uavswarm.train", *args], cwd=cwd, env=ENV, capture_output=True, text=True, timeout=600
+    )
+
+
+def test_tiny_run_writes_every_artifact(tmp_path):
+    out = tmp_path / "run"
+    proc = train("map=5x5", "uavs=2", "seeds=[0,1]", "episodes=2", "max_cycles=60", "progress=false",
+                 f"hydra.run.dir={out}")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads((out / "results.json").read_text())
+    assert [r["seed"] for r in results["runs"]] == [0, 1]
+    assert results["config"]["mode"] == "local" and results["config"]["fidelity"]["td_target"] == "argmax_index"
+    for name in ["networks.pt", "paths.png", "tensorboard/seed_0", "tensorboard/seed_1"]:
+        assert (out / name).exists(), name
+    events = list((out / "tensorboard" / "seed_0").rglob("events.out.tfevents*"))
+    assert events
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(out / "tensorboard" / "seed_0"))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    for tag in ["train/total_actions", "train/coverage", "train/return", "train/epsilon", "train/loss",
+                "train/invalid_actions", "time/agent_steps_per_s"]:  # fmt: skip
+        assert tag in tags, tag
+    assert len(acc.Scalars("train/total_actions")) == 2
+    assert "seed" in proc.stdout and "best total actions" in proc.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["uavs=0"], "uavs must be a positive integer"),
+        (["mode=foo"], "unknown mode 'foo'"),
+        (["model=foo"], "unknown model 'foo'"),
+        (["map=10x10"], "unknown map '10x10'"),
+        (["map=file", "map.path=/no/such/map.txt"], "map file not found"),
+        (["fidelity.td_target=bogus"], "fidelity.td_target must be"),
+        (["episodes=zero"], "episodes must be an integer"),
+    ],
+)
+def test_bad_input_gives_one_line_and_exit_2(tmp_path, args, message):
+    out = tmp_path / "bad"
+    proc = train(*args, f"hydra.run.dir={out}")
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (out / "results.json").exists()
+
+
+def test_malformed_map_file_and_failure_keeps_earlier_outputs(tmp_path):
+    bad = tmp_path / "field.txt"
+    bad.write_text("..x\n...\n")
+    out = tmp_path / "earlier"
+    out.mkdir()
+    (out / "results.json").write_text("{}")
+    proc = train("map=file", f"map.path={bad}", f"hydra.run.dir={out}")
+    assert proc.returncode == 2 and "unknown character 'x'" in proc.stderr
+    assert (out / "results.json").read_text() == "{}"

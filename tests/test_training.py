@@ -1,0 +1,120 @@
+"""The training loop end to end (in-process): seed independence, determinism, the results
+schema with replayable plans, and the wiring of the loop-level fidelity switches (6-9)."""
+
+import pytest
+import torch
+
+from conftest import make_config
+from uavswarm import training
+from uavswarm.learner import PaperLearner
+from uavswarm.nets import load_swarm
+from uavswarm.replay import replay
+from uavswarm.results import read_results
+
+TINY = ("map=5x5", "uavs=2", "max_cycles=80")
+
+
+def run(tmp_path, name, *overrides):
+    out = tmp_path / name
+    return training.train(make_config(*TINY, *overrides), out), out
+
+
+@pytest.mark.parametrize("mode", ["local", "global"])
+def test_a_seed_alone_equals_the_same_seed_in_a_batch(tmp_path, mode):
+    alone, out_a = run(tmp_path, "alone", f"mode={mode}", "seeds=[3]", "episodes=3")
+    batched, out_b = run(tmp_path, "batched", f"mode={mode}", "seeds=[0,1,2,3,4]", "episodes=3")
+    a, b = alone["runs"][0], batched["runs"][3]
+    assert a["seed"] == b["seed"] == 3
+    for ea, eb in zip(a["episodes"], b["episodes"]):
+        assert {k: v for k, v in ea.items() if k not in ("return", "loss")} == {
+            k: v for k, v in eb.items() if k not in ("return", "loss")
+        }
+        assert ea["return"] == pytest.approx(eb["return"], rel=1e-6)
+        assert ea["loss"] == pytest.approx(eb["loss"], rel=1e-4)
+    assert a["best"] == b["best"] and a["eval"] == b["eval"]
+    net_a, _ = load_swarm(out_a / "networks.pt")
+    net_b, _ = load_swarm(out_b / "networks.pt")
+    for pa, pb in zip(net_a.parameters(), net_b.parameters()):
+        assert torch.allclose(pa[0], pb[3], atol=1e-5)
+    # and the other seeds really are different runs
+    assert batched["runs"][0]["episodes"] != batched["runs"][3]["episodes"]
+
+
+def test_the_same_config_gives_the_same_results(tmp_path):
+    first, _ = run(tmp_path, "one", "seeds=[0,1]", "episodes=2", "mode=global", "model=puente2022")
+    second, _ = run(tmp_path, "two", "seeds=[0,1]", "episodes=2", "mode=global", "model=puente2022")
+    assert first == second
+
+
+def test_results_schema_and_plans_replay_exactly(tmp_path):
+    results, out = run(tmp_path, "r", "seeds=[0,1]", "episodes=3")
+    assert read_results(out) == results
+    assert set(results) == {"config", "map", "runs", "summary"}
+    assert results["map"] == {"name": "5x5", "grid": [".....", ".#.#.", ".....", ".#.#.", "....."], "starts": [[0, 0]] * 2}
+    layout = make_config(*TINY).layout
+    for run_ in results["runs"]:
+        assert [e["episode"] for e in run_["episodes"]] == [0, 1, 2]
+        eps = [e["epsilon"] for e in run_["episodes"]]
+        assert eps == pytest.approx([0.49, 0.49 * 0.93, 0.49 * 0.93**2])
+        for e in run_["episodes"]:
+            assert set(e) == {"episode", "total_actions", "cycles", "covered", "coverage", "invalid_actions",
+                              "return", "epsilon", "loss"}  # fmt: skip
+            assert e["covered"] == (e["coverage"] == 1.0)
+            assert e["cycles"] <= 80 and (e["covered"] or e["cycles"] == 80)
+            assert 2 * (e["cycles"] - 1) < e["total_actions"] <= 2 * e["cycles"]
+        best = run_["best"]
+        if best is not None:
+            covered = [e for e in run_["episodes"] if e["covered"]]
+            assert best["total_actions"] == min(e["total_actions"] for e in covered)
+            flown = replay(layout, best["actions"], max_cycles=80)
+            assert flown.covered and flown.total_actions == best["total_actions"]
+        flown = replay(layout, run_["eval"]["actions"], max_cycles=80)
+        assert flown.total_actions == run_["eval"]["total_actions"]
+        assert flown.covered == run_["eval"]["covered"]
+    done = [r["best"]["total_actions"] for r in results["runs"] if r["best"]]
+    assert results["summary"]["best_total_actions"]["n"] == len(done)
+    assert (out / "paths.png").stat().st_size > 0
+    assert sorted(p.name for p in (out / "tensorboard").iterdir()) == ["seed_0", "seed_1"]
+
+
+def test_departure_6_recreates_the_global_network_after_each_episode(tmp_path, monkeypatch):
+    calls = []
+    original = PaperLearner.recreate
+
+    def spy(self, rows):
+        calls.append(rows.clone())
+        original(self, rows)
+
+    monkeypatch.setattr(PaperLearner, "recreate", spy)
+    results, _ = run(tmp_path, "g", "mode=global", "seeds=[0,1]", "episodes=3")
+    assert sum(int(r.sum()) for r in calls) == 2 * 2  # after episodes 0 and 1 of each seed, not the last
+    calls.clear()
+    run(tmp_path, "never", "mode=global", "seeds=[0,1]", "episodes=3", "fidelity.global_net_reset=never")
+    run(tmp_path, "local", "mode=local", "seeds=[0,1]", "episodes=3")
+    assert calls == []
+
+
+def test_departure_8_collective_memory_only_in_global_mode():
+    env = training.make_env(make_config(*TINY))
+    assert training.make_memories(make_config(*TINY, "mode=global"), env).collective is False
+    assert training.make_memories(make_config(*TINY, "mode=global", "fidelity.global_memory=collective"), env).collective
+    assert not training.make_memories(make_config(*TINY, "mode=local", "fidelity.global_memory=collective"), env).collective
+
+
+def test_departure_7_own_plane_gives_four_input_planes():
+    cfg = make_config(*TINY, "fidelity.uav_identity=own_plane")
+    env = training.make_env(cfg)
+    assert env.n_planes == 4
+    assert training.make_networks(cfg, env.n_planes * env.n_cells).nets[0].sizes[0] == 4 * 25
+
+
+def test_departure_9_next_state_switch_changes_the_run(tmp_path):
+    own, _ = run(tmp_path, "own", "seeds=[0]", "episodes=2")
+    after, _ = run(tmp_path, "after", "seeds=[0]", "episodes=2", "fidelity.next_state=after_cycle")
+    assert own["runs"][0]["episodes"][0]["loss"] != after["runs"][0]["episodes"][0]["loss"]
+    assert not training.make_env(make_config(*TINY, "fidelity.next_state=after_cycle")).solo_observation
+
+
+def test_textbook_fidelity_trains(tmp_path):
+    results, _ = run(tmp_path, "t", "seeds=[0]", "episodes=2", "fidelity=textbook", "mode=global")
+    assert len(results["runs"][0]["episodes"]) == 2

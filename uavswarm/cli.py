@@ -1,0 +1,38 @@
+"""What the Hydra entry points share: one-line errors for bad config-group choices and values.
+
+Hydra reports an unknown group option (``mode=foo``) over several lines; the entry points check
+the command line first so that every user mistake is one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from uavswarm.errors import UavswarmError, exit_on_user_error
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+
+def group_options(group: str) -> list[str]:
+    """The options of config group ``group`` (the YAML files in ``conf/<group>/``)."""
+    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+
+
+def check_group_choices(argv: list[str], groups: list[str]) -> None:
+    """Reject ``group=option`` overrides (sweep lists included) naming an option that does not exist."""
+    for arg in argv:
+        key, sep, value = arg.partition("=")
+        key = key.lstrip("+~")
+        if not sep or key not in groups:
+            continue
+        for choice in value.split(","):
+            choice = choice.strip()
+            if choice and choice not in group_options(key):
+                options = ", ".join(group_options(key))
+                exit_on_user_error(UavswarmError(f"unknown {key} {choice!r}: choose one of {options}"))
+
+
+def guard(argv: list[str] | None = None, groups: list[str] | None = None) -> None:
+    """Run the checks every entry point makes before handing over to Hydra."""
+    check_group_choices(list(sys.argv[1:] if argv is None else argv), groups or [])

@@ -1,0 +1,61 @@
+"""Entry point: ``python -m uavswarm.train map=8x8 uavs=2 mode=local [model=...] [key=value ...]``.
+
+Composes the Hydra config (``conf/config.yaml``), converts it once into a typed
+:class:`~uavswarm.config.TrainConfig`, trains, and prints a summary. Artifacts go to the Hydra
+output directory under ``outputs/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from uavswarm.cli import guard
+from uavswarm.config import train_config_from_dict
+from uavswarm.errors import UavswarmError, exit_on_user_error
+
+GROUPS = ["map", "model", "mode", "fidelity"]
+
+
+@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+def main(cfg: DictConfig) -> float | None:
+    try:
+        config = train_config_from_dict(OmegaConf.to_container(cfg, resolve=True))
+    except UavswarmError as error:
+        exit_on_user_error(error)
+    from uavswarm.training import train  # torch and torchrl load only for a valid config
+
+    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    results = train(config, out_dir)
+    print(summary_text(results, out_dir))
+    return results["summary"]["best_total_actions"]["mean"]
+
+
+def summary_text(results: dict, out_dir: Path) -> str:
+    """Per seed the best total actions and the episodes that covered the map; then mean ± std."""
+    lines = [f"{'seed':>6} {'best':>8} {'episode':>8} {'covered':>9} {'greedy':>8}"]
+    for run in results["runs"]:
+        covered = sum(e["covered"] for e in run["episodes"])
+        best = run["best"]
+        greedy = run["eval"]
+        lines.append(
+            f"{run['seed']:>6} {best['total_actions'] if best else '-':>8} {best['episode'] if best else '-':>8} "
+            f"{covered:>4}/{len(run['episodes']):<4} {greedy['total_actions'] if greedy['covered'] else '-':>8}"
+        )
+    for label, key in (("best total actions", "best_total_actions"), ("greedy total actions", "eval_total_actions")):
+        s = results["summary"][key]
+        if s["n"]:
+            std = f" ± {s['std']:.1f}" if s["std"] is not None else ""
+            lines.append(f"{label}: {s['mean']:.1f}{std} over {s['n']} seed(s)")
+        else:
+            lines.append(f"{label}: no seed covered the map")
+    lines.append(f"results: {out_dir / 'results.json'}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    guard(groups=GROUPS)
+    main()

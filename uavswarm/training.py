@@ -1,0 +1,337 @@
+"""Training the paper's system: build the parts, then loop (``python -m uavswarm.train``).
+
+One process trains every seed at once: the environment, the networks, exploration and memories
+carry a seed dimension, and no seed's numbers depend on which others share the batch.
+
+The loop follows the authors' code: the environment steps one UAV action at a time (UAV 0, 1,
+..., n-1 in each cycle, all against the cycle-start snapshot); after each action that UAV's
+transition is stored and its network (local) or the shared one (global) is fitted on the whole
+memory before the next UAV decides. Epsilon decays after each episode of each seed.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictSequential
+from torchrl.collectors import Collector
+from torchrl.data import Categorical
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import QValueActor
+from torchrl.record.loggers import get_logger
+from tqdm import tqdm
+
+from uavswarm.config import TrainConfig
+from uavswarm.env import CoverageEnv
+from uavswarm.exploration import PerSeedEGreedy
+from uavswarm.learner import PaperLearner
+from uavswarm.memory import SwarmMemories
+from uavswarm.nets import SeedBatchedMLP, SwarmQNetwork, save_swarm
+from uavswarm.plots import paths_figure, save_figure
+from uavswarm.results import best_episode, make_results, write_results
+
+N_ACTIONS = 4
+
+
+# ---------------------------------------------------------------------------- the parts
+def make_env(cfg: TrainConfig, per_uav_steps: bool = True) -> CoverageEnv:
+    """The environment with the fidelity switches that shape observations (4, 5, 7, 9)."""
+    fid, rewards = cfg.fidelity, cfg.model.rewards
+    return CoverageEnv(
+        cfg.layout.grid,
+        cfg.n_uavs,
+        (len(cfg.seeds),),
+        starts=cfg.layout.starts,
+        max_cycles=cfg.max_cycles,
+        own_position_plane=fid.uav_identity == "own_plane",
+        mark_obstacles=fid.obstacle_marking == "after_first_cycle",
+        position_trail=fid.positions_plane == "trail",
+        solo_observation=fid.next_state == "own_move",
+        per_uav_steps=per_uav_steps,
+        new_cell_reward=rewards.new_cell,
+        revisit_reward=rewards.revisit,
+        invalid_reward=rewards.invalid,
+        device=cfg.device,
+    )
+
+
+def make_networks(cfg: TrainConfig, in_features: int) -> SwarmQNetwork:
+    """One network per UAV (local) or one shared (global), each with weights per seed."""
+    sizes = [in_features, *cfg.model.hidden, N_ACTIONS]
+    nets = [
+        SeedBatchedMLP(cfg.seeds, sizes, cfg.model.hidden_activation, cfg.fidelity.output, stream=m)
+        for m in range(cfg.n_nets)
+    ]
+    return SwarmQNetwork(nets, cfg.n_uavs).to(cfg.device)
+
+
+def make_policy(cfg: TrainConfig, qnet: SwarmQNetwork, env: CoverageEnv):
+    """Greedy ``QValueActor`` over the swarm's networks, then per-seed epsilon-greedy."""
+    actor = QValueActor(
+        qnet,
+        in_keys=[("agents", "observation")],
+        spec=Categorical(N_ACTIONS),
+        action_space="categorical",
+        action_key=("agents", "action"),
+        action_value_key=("agents", "action_value"),
+        chosen_action_value_key=("agents", "chosen_action_value"),
+    )
+    ex = cfg.model.exploration
+    explorer = PerSeedEGreedy(cfg.seeds, N_ACTIONS, ex.epsilon, ex.decay, ex.floor).to(cfg.device)
+    return TensorDictSequential(actor, explorer), explorer
+
+
+def make_memories(cfg: TrainConfig, env: CoverageEnv) -> SwarmMemories:
+    collective = cfg.mode == "global" and cfg.fidelity.global_memory == "collective"
+    obs_shape = env.full_observation_spec["agents", "observation"].shape[2:]
+    return SwarmMemories(len(cfg.seeds), cfg.n_uavs, cfg.model.memory_size, obs_shape, collective, cfg.device)
+
+
+def make_loggers(cfg: TrainConfig, out_dir: Path) -> list:
+    """One TensorBoard run per seed, so that the seeds' curves overlay."""
+    return [
+        get_logger("tensorboard", logger_name=str(out_dir / "tensorboard"), experiment_name=f"seed_{s}")
+        for s in cfg.seeds
+    ]
+
+
+# ---------------------------------------------------------------------------- bookkeeping
+class EpisodeBook:
+    """Per-seed running figures of the current episode and the records of finished ones."""
+
+    def __init__(self, cfg: TrainConfig):
+        S, n = len(cfg.seeds), cfg.n_uavs
+        self.cfg = cfg
+        self.episode = [0] * S
+        self.records: list[list[dict]] = [[] for _ in range(S)]
+        self.plans: list[dict[int, list[list[int]]]] = [{} for _ in range(S)]
+        self.finished = torch.zeros(S, dtype=torch.bool)
+        self.returns = torch.zeros(S, dtype=torch.float64)
+        self.loss_sum = torch.zeros(S, dtype=torch.float64)
+        self.loss_count = torch.zeros(S, dtype=torch.long)
+        self.started = [time.perf_counter()] * S
+        self.actions = torch.zeros(S, cfg.max_cycles, n, dtype=torch.long)  # [S, cycle, uav]
+        self.acted = torch.zeros(S, cfg.max_cycles, n, dtype=torch.bool)
+
+    def record_action(self, uav: int, cycle: torch.Tensor, action: torch.Tensor, reward, rows) -> None:
+        idx = rows.nonzero().flatten()
+        self.actions[idx, cycle[idx], uav] = action[idx]
+        self.acted[idx, cycle[idx], uav] = True
+        self.returns += torch.where(rows, reward.double(), 0.0)
+
+    def record_loss(self, loss: torch.Tensor, rows: torch.Tensor) -> None:
+        self.loss_sum += torch.where(rows, loss.double(), 0.0)
+        self.loss_count += rows.long()
+
+    def end_episodes(self, rows: torch.Tensor, final: TensorDict, epsilon: torch.Tensor) -> list[tuple]:
+        """Close the episodes of the seeds in ``rows``: ``(seed index, record, agent-steps/s)``.
+
+        The rate is wall-clock and goes to TensorBoard only: ``results.json`` stays reproducible.
+        """
+        closed = []
+        for s in rows.nonzero().flatten().tolist():
+            cycles = int(final["cycles"][s])
+            acted = self.acted[s, :cycles]
+            plan = [self.actions[s, :cycles, i][acted[:, i]].tolist() for i in range(self.cfg.n_uavs)]
+            seconds = time.perf_counter() - self.started[s]
+            record = {
+                "episode": self.episode[s],
+                "total_actions": int(final["total_actions"][s]),
+                "cycles": cycles,
+                "covered": bool(final["terminated"][s]),
+                "coverage": float(final["coverage"][s]),
+                "invalid_actions": int(final["invalid_actions"][s]),
+                "return": float(self.returns[s]),
+                "epsilon": float(epsilon[s]),
+                "loss": float(self.loss_sum[s] / max(int(self.loss_count[s]), 1)),
+            }
+            self.records[s].append(record)
+            self.plans[s][self.episode[s]] = plan
+            self.episode[s] += 1
+            self.finished[s] = self.episode[s] >= self.cfg.episodes
+            self.returns[s] = self.loss_sum[s] = 0.0
+            self.loss_count[s] = 0
+            self.actions[s] = 0
+            self.acted[s] = False
+            self.started[s] = time.perf_counter()
+            closed.append((s, record, record["total_actions"] / max(seconds, 1e-9)))
+        return closed
+
+
+# ---------------------------------------------------------------------------- the loop
+def train(cfg: TrainConfig, out_dir: Path) -> dict:
+    """Train every seed of ``cfg``; write results, logs, weights and figures into ``out_dir``."""
+    torch.set_num_threads(cfg.threads)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    S, n = len(cfg.seeds), cfg.n_uavs
+
+    env = make_env(cfg)
+    in_features = env.n_planes * env.n_cells
+    qnet = make_networks(cfg, in_features)
+    policy, explorer = make_policy(cfg, qnet, env)
+    learner = PaperLearner(qnet, cfg.model, cfg.fidelity, N_ACTIONS)
+    memories = make_memories(cfg, env)
+    collector = Collector(env, policy, frames_per_batch=S, total_frames=-1, auto_register_policy_transforms=False)
+    loggers = make_loggers(cfg, out_dir)
+    book = EpisodeBook(cfg)
+    after_cycle = cfg.fidelity.next_state == "after_cycle"
+    pending: list[tuple[int, TensorDict, torch.Tensor]] = []
+    progress = tqdm(total=S * cfg.episodes, desc="episodes", disable=not cfg.progress, dynamic_ncols=True)
+
+    def store_and_fit(uav: int, transition: TensorDict, rows: torch.Tensor) -> None:
+        memories.add(uav, transition, rows)
+        if rows.any():
+            batch, mask = memories.batch(uav)
+            book.record_loss(learner.update(uav, batch, mask, rows), rows)
+
+    for step, data in enumerate(collector):
+        data = data[:, 0]  # [S]: one UAV action of every seed
+        uav = step % n
+        nxt = data["next"]
+        rows = nxt["agents", "acted"][:, uav] & ~book.finished
+        action = data["agents", "action"][:, uav]
+        reward = nxt["agents", "reward"][:, uav]  # [S, 1]
+        book.record_action(uav, data["cycles"][:, 0], action, reward.squeeze(-1), rows)
+        terminal = nxt["agents", "completes"][:, uav, None]
+        transition = TensorDict(
+            {
+                "observation": data["agents", "observation"][:, uav],
+                "action": action,
+                "next": {"reward": reward, "terminated": terminal, "done": terminal.clone()},
+            },
+            batch_size=(S,),
+        )
+        if after_cycle:
+            pending.append((uav, transition, rows))
+        else:
+            transition.set(("next", "observation"), nxt["agents", "solo_observation"][:, uav])
+            store_and_fit(uav, transition, rows)
+        if uav < n - 1:
+            continue
+
+        # the cycle is over: the next state of the textbook transitions exists now
+        for i, tr, r in pending:
+            tr.set(("next", "observation"), nxt["agents", "observation"][:, i])
+            store_and_fit(i, tr, r)
+        pending.clear()
+        ended = nxt["done"][:, 0] & ~book.finished
+        if ended.any():
+            for s, record, rate in book.end_episodes(ended, nxt, explorer.eps):
+                log_episode(loggers[s], record, rate)
+                progress.update(1)
+            explorer.end_episode(ended)
+            if cfg.mode == "global" and cfg.fidelity.global_net_reset == "every_episode":
+                learner.recreate(ended & ~book.finished)
+            if bool(book.finished.all()):
+                break
+    collector.shutdown()
+    progress.close()
+
+    evaluations = greedy_rollouts(cfg, qnet)
+    runs = []
+    for s, seed in enumerate(cfg.seeds):
+        runs.append(
+            {
+                "seed": seed,
+                "episodes": book.records[s],
+                "best": best_episode(book.records[s], book.plans[s]),
+                "eval": evaluations[s],
+            }
+        )
+    return finish_run(cfg, out_dir, qnet, runs, loggers)
+
+
+@torch.no_grad()
+def greedy_rollouts(cfg: TrainConfig, qnet: SwarmQNetwork) -> list[dict]:
+    """Roll out the final networks greedily (epsilon 0) under the training flight budget."""
+    env = make_env(cfg, per_uav_steps=False)
+    policy, _ = make_policy(cfg, qnet, env)
+    S, n = len(cfg.seeds), cfg.n_uavs
+    plans: list[list[list[int]]] = [[[] for _ in range(n)] for _ in range(S)]
+    running = torch.ones(S, dtype=torch.bool)
+    td = env.reset()
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(cfg.max_cycles):
+            td = env.step(policy(td))
+            acted = td["next", "agents", "acted"].cpu()
+            actions = td["agents", "action"].cpu()
+            for s in running.nonzero().flatten().tolist():
+                for i in range(n):
+                    if acted[s, i]:
+                        plans[s][i].append(int(actions[s, i]))
+            final = td["next"]
+            running &= ~final["done"][:, 0].cpu()
+            if not running.any():
+                break
+            td = final
+    return [
+        {
+            "total_actions": int(final["total_actions"][s]),
+            "covered": bool(final["terminated"][s]),
+            "coverage": float(final["coverage"][s]),
+            "actions": plans[s],
+        }
+        for s in range(S)
+    ]
+
+
+def log_episode(logger, record: dict, agent_steps_per_s: float) -> None:
+    step = record["episode"]
+    for key in ("total_actions", "coverage", "return", "epsilon", "loss", "invalid_actions"):
+        logger.log_scalar(f"train/{key}", float(record[key]), step=step)
+    logger.log_scalar("time/agent_steps_per_s", agent_steps_per_s, step=step)
+
+
+def finish_run(cfg: TrainConfig, out_dir: Path, qnet: SwarmQNetwork, runs: list[dict], loggers: list) -> dict:
+    """Write ``results.json``, the weights, ``paths.png`` and the TensorBoard extras."""
+    config = config_record(cfg)
+    results = make_results(config, cfg.layout.to_dict(), runs)
+    save_swarm(qnet, out_dir / "networks.pt", cfg.mode, cfg.n_uavs)
+    panels = []
+    for run, logger in zip(runs, loggers):
+        best = run["best"]
+        outcome = f"episode {best['episode']}, {best['total_actions']} actions" if best else "none covered"
+        title = f"seed {run['seed']}: {outcome}"
+        panels.append((title, best["actions"] if best else None))
+        logger.log_hparams(flat_hparams(config))
+        if best:
+            fig = paths_figure(cfg.layout, [(title, best["actions"])])
+            logger.experiment.add_figure("best/paths", fig, global_step=best["episode"])
+        logger.experiment.flush()
+    save_figure(paths_figure(cfg.layout, panels), out_dir / "paths.png")
+    write_results(out_dir, results)
+    return results
+
+
+def config_record(cfg: TrainConfig) -> dict:
+    """The resolved configuration as stored in ``results.json``."""
+    return {
+        "map": cfg.layout.name,
+        "uavs": cfg.n_uavs,
+        "mode": cfg.mode,
+        "model": asdict(cfg.model),
+        "fidelity": asdict(cfg.fidelity),
+        "seeds": list(cfg.seeds),
+        "episodes": cfg.episodes,
+        "max_cycles": cfg.max_cycles,
+        "device": cfg.device,
+        "threads": cfg.threads,
+    }
+
+
+def flat_hparams(config: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in config.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flat_hparams(value, f"{name}."))
+        elif isinstance(value, (int, float, str, bool)):
+            flat[name] = value
+        else:
+            flat[name] = str(value)
+    return flat
