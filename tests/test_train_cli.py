@@ -40,6 +40,11 @@ def test_tiny_run_writes_every_artifact(tmp_path):
         assert tag in tags, tag
     assert len(acc.Scalars("train/total_actions")) == 2
     assert "seed" in proc.stdout and "best total actions" in proc.stdout
+    before = (out / "results.json").read_text()
+    again = train("map=5x5", "uavs=2", "seeds=[0,1]", "episodes=2", "max_cycles=60", "progress=false",
+                  f"hydra.run.dir={out}")  # fmt: skip
+    assert again.returncode == 0 and "skipping" in again.stdout
+    assert (out / "results.json").read_text() == before
 
 
 @pytest.mark.parametrize(

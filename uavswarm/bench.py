@@ -60,6 +60,63 @@ def bench_env(args: argparse.Namespace) -> None:
         print(f"[env] S={S:5d}: {rate:12,.0f} agent-steps/s  ({seconds / steps * 1e3:.3f} ms per cycle)")
 
 
+def paper_config(mode: str, seeds: list[int], map_name: str = "9x9", n_uavs: int = 3):
+    """The proposed system with the authors' fidelity, budgets large enough that no seed stops."""
+    from uavswarm.config import Fidelity, ModelConfig, TrainConfig
+    from uavswarm.maps import load_map
+
+    return TrainConfig(
+        layout=load_map(map_name, n_uavs),
+        mode=mode,
+        model=ModelConfig(),
+        fidelity=Fidelity(),
+        seeds=seeds,
+        episodes=1000,
+        max_cycles=100_000,
+        progress=False,
+    )
+
+
+def matmul_ceiling(S: int, rows: int, inputs: int, hidden: int) -> float:
+    """GFLOP/s of a plain batched matmul ``[S, rows, inputs] @ [S, inputs, hidden]``."""
+    a, w = torch.randn(S, rows, inputs), torch.randn(S, inputs, hidden)
+    k = 50
+    seconds = median_seconds(lambda: [torch.bmm(a, w) for _ in range(k)]) / k
+    return 2 * S * rows * inputs * hidden / seconds / 1e9
+
+
+@benchmark("train")
+def bench_train(args: argparse.Namespace) -> None:
+    """Agent-actions per second, each with its training update (proposed, 9x9, 3 UAVs, S=5)."""
+    import tempfile
+
+    from uavswarm.training import build, loop
+
+    S, n, memory = 5, 3, 60
+    warm_cycles, timed_cycles = memory + 2, 40
+    ceiling = matmul_ceiling(S, memory, 3 * 81, 1013)
+    print(f"[train] model=proposed map=9x9 uavs={n} S={S} threads={torch.get_num_threads()} device=cpu")
+    print(f"[train] matmul ceiling [S,{memory},243]@[S,243,1013]: {ceiling:.1f} GFLOP/s")
+    for mode in ("local", "global"):
+        cfg = paper_config(mode, list(range(S)))
+        with tempfile.TemporaryDirectory() as tmp:
+            parts = build(cfg, tmp)
+            loop(cfg, parts, max_steps=warm_cycles * n)  # fill every memory: all updates below are full-size
+            start = time.perf_counter()
+            steps = loop(cfg, parts, max_steps=timed_cycles * n)
+            seconds = time.perf_counter() - start
+            parts.collector.shutdown()
+        updates = steps * S
+        flops = 2 * parts.learner.multiply_adds(0, memory) * updates
+        gflops = flops / seconds / 1e9
+        per_action = seconds / updates
+        print(
+            f"[train] mode={mode:6s}: {updates / seconds:8.1f} agent-actions/s  {per_action * 1e3:6.2f} ms/action  "
+            f"{gflops:6.1f} GFLOP/s = {gflops / ceiling:5.1%} of the ceiling  "
+            f"x{5 / per_action:,.0f}-x{14 / per_action:,.0f} the authors' 5-14 s/action"
+        )
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", choices=[*BENCHMARKS, []], help="benchmarks to run (default: all)")

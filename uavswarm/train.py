@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from uavswarm.cli import guard
 from uavswarm.config import train_config_from_dict
 from uavswarm.errors import UavswarmError, exit_on_user_error
+from uavswarm.results import RESULTS_FILE, read_results
 
 GROUPS = ["map", "model", "mode", "fidelity"]
 
@@ -26,9 +27,13 @@ def main(cfg: DictConfig) -> float | None:
         config = train_config_from_dict(OmegaConf.to_container(cfg, resolve=True))
     except UavswarmError as error:
         exit_on_user_error(error)
+    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    if (out_dir / RESULTS_FILE).exists():
+        # a finished job of an interrupted sweep, or a run directory reused by hand: keep it
+        print(f"skipping: {out_dir / RESULTS_FILE} exists")
+        return read_results(out_dir)["summary"]["best_total_actions"]["mean"]
     from uavswarm.training import train  # torch and torchrl load only for a valid config
 
-    out_dir = Path(HydraConfig.get().runtime.output_dir)
     results = train(config, out_dir)
     print(summary_text(results, out_dir))
     return results["summary"]["best_total_actions"]["mean"]

@@ -12,7 +12,7 @@ memory before the next UAV decides. Epsilon decays after each episode of each se
 from __future__ import annotations
 
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import torch
@@ -163,22 +163,38 @@ class EpisodeBook:
 
 
 # ---------------------------------------------------------------------------- the loop
-def train(cfg: TrainConfig, out_dir: Path) -> dict:
-    """Train every seed of ``cfg``; write results, logs, weights and figures into ``out_dir``."""
-    torch.set_num_threads(cfg.threads)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    S, n = len(cfg.seeds), cfg.n_uavs
+@dataclass
+class Parts:
+    """Everything the loop works with."""
 
+    env: CoverageEnv
+    qnet: SwarmQNetwork
+    explorer: PerSeedEGreedy
+    learner: PaperLearner
+    memories: SwarmMemories
+    collector: Collector
+    loggers: list
+    book: EpisodeBook
+
+
+def build(cfg: TrainConfig, out_dir: Path) -> Parts:
+    """Build the environment, networks, policy, learner, memories, collector and loggers."""
+    out_dir = Path(out_dir)
     env = make_env(cfg)
-    in_features = env.n_planes * env.n_cells
-    qnet = make_networks(cfg, in_features)
+    qnet = make_networks(cfg, env.n_planes * env.n_cells)
     policy, explorer = make_policy(cfg, qnet, env)
     learner = PaperLearner(qnet, cfg.model, cfg.fidelity, N_ACTIONS)
     memories = make_memories(cfg, env)
-    collector = Collector(env, policy, frames_per_batch=S, total_frames=-1, auto_register_policy_transforms=False)
-    loggers = make_loggers(cfg, out_dir)
-    book = EpisodeBook(cfg)
+    collector = Collector(
+        env, policy, frames_per_batch=len(cfg.seeds), total_frames=-1, auto_register_policy_transforms=False
+    )
+    return Parts(env, qnet, explorer, learner, memories, collector, make_loggers(cfg, out_dir), EpisodeBook(cfg))
+
+
+def loop(cfg: TrainConfig, parts: Parts, max_steps: int | None = None) -> int:
+    """Run until every seed has trained its episodes (or ``max_steps`` UAV actions); returns the steps."""
+    S, n = len(cfg.seeds), cfg.n_uavs
+    memories, learner, book = parts.memories, parts.learner, parts.book
     after_cycle = cfg.fidelity.next_state == "after_cycle"
     pending: list[tuple[int, TensorDict, torch.Tensor]] = []
     progress = tqdm(total=S * cfg.episodes, desc="episodes", disable=not cfg.progress, dynamic_ncols=True)
@@ -189,9 +205,10 @@ def train(cfg: TrainConfig, out_dir: Path) -> dict:
             batch, mask = memories.batch(uav)
             book.record_loss(learner.update(uav, batch, mask, rows), rows)
 
-    for step, data in enumerate(collector):
+    step = 0
+    for step, data in enumerate(parts.collector, start=1):
         data = data[:, 0]  # [S]: one UAV action of every seed
-        uav = step % n
+        uav = (step - 1) % n
         nxt = data["next"]
         rows = nxt["agents", "acted"][:, uav] & ~book.finished
         action = data["agents", "action"][:, uav]
@@ -202,7 +219,7 @@ def train(cfg: TrainConfig, out_dir: Path) -> dict:
             {
                 "observation": data["agents", "observation"][:, uav],
                 "action": action,
-                "next": {"reward": reward, "terminated": terminal, "done": terminal.clone()},
+                "next": {"reward": reward, "terminated": terminal},
             },
             batch_size=(S,),
         )
@@ -221,29 +238,38 @@ def train(cfg: TrainConfig, out_dir: Path) -> dict:
         pending.clear()
         ended = nxt["done"][:, 0] & ~book.finished
         if ended.any():
-            for s, record, rate in book.end_episodes(ended, nxt, explorer.eps):
-                log_episode(loggers[s], record, rate)
+            for s, record, rate in book.end_episodes(ended, nxt, parts.explorer.eps):
+                log_episode(parts.loggers[s], record, rate)
                 progress.update(1)
-            explorer.end_episode(ended)
+            parts.explorer.end_episode(ended)
             if cfg.mode == "global" and cfg.fidelity.global_net_reset == "every_episode":
                 learner.recreate(ended & ~book.finished)
-            if bool(book.finished.all()):
-                break
-    collector.shutdown()
+        if bool(book.finished.all()) or (max_steps is not None and step >= max_steps):
+            break
     progress.close()
+    return step
 
-    evaluations = greedy_rollouts(cfg, qnet)
-    runs = []
-    for s, seed in enumerate(cfg.seeds):
-        runs.append(
-            {
-                "seed": seed,
-                "episodes": book.records[s],
-                "best": best_episode(book.records[s], book.plans[s]),
-                "eval": evaluations[s],
-            }
-        )
-    return finish_run(cfg, out_dir, qnet, runs, loggers)
+
+def train(cfg: TrainConfig, out_dir: Path) -> dict:
+    """Train every seed of ``cfg``; write results, logs, weights and figures into ``out_dir``."""
+    torch.set_num_threads(cfg.threads)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    parts = build(cfg, out_dir)
+    loop(cfg, parts)
+    parts.collector.shutdown()
+    evaluations = greedy_rollouts(cfg, parts.qnet)
+    book = parts.book
+    runs = [
+        {
+            "seed": seed,
+            "episodes": book.records[s],
+            "best": best_episode(book.records[s], book.plans[s]),
+            "eval": evaluations[s],
+        }
+        for s, seed in enumerate(cfg.seeds)
+    ]
+    return finish_run(cfg, out_dir, parts.qnet, runs, parts.loggers)
 
 
 @torch.no_grad()
