@@ -1,10 +1,11 @@
 """Typed config: the presets carry PAPER.md's values; bad values give one clear error."""
 
 import pytest
-from conftest import make_config
 
 from uavswarm.config import FIDELITY_CHOICES, Fidelity
 from uavswarm.errors import UavswarmError
+
+from conftest import make_config
 
 
 def test_proposed_preset_has_the_papers_values():

@@ -8,7 +8,7 @@ from torch import nn
 
 from uavswarm.config import Fidelity, ModelConfig
 from uavswarm.learner import PaperLearner, keras_mse, step_rows
-from uavswarm.nets import SeedBatchedMLP, SwarmQNetwork
+from uavswarm.nets import SeedBatchedMLP
 
 C, H, W = 3, 2, 2
 IN = C * H * W
@@ -37,14 +37,14 @@ def learner(seeds, fidelity=None, output=None, **model):
     if output:
         fidelity = Fidelity(**{**fidelity.__dict__, "output": output})
     net = SeedBatchedMLP(seeds, [IN, 16, 4], "relu", fidelity.output)
-    return PaperLearner(SwarmQNetwork([net], 1), ModelConfig(**{"gamma": 0.83, **model}), fidelity)
+    return PaperLearner(net, ModelConfig(**{"gamma": 0.83, **model}), fidelity)
 
 
 def test_authors_target_adds_gamma_times_the_argmax_index_and_ignores_terminals():
     lrn = learner([0])
     b = batch(1, 6, terminal=torch.ones(1, 6, 1, dtype=torch.bool))
-    net = lrn.qnet.nets[0]
-    targets = lrn.targets(0, b)
+    net = lrn.mlp
+    targets = lrn.targets(b)
     with torch.no_grad():
         current = net(b["observation"].flatten(2))
         index = net(b["next", "observation"].flatten(2)).argmax(-1).float()
@@ -58,8 +58,8 @@ def test_textbook_target_uses_the_max_value_and_the_terminal_case():
     term = torch.tensor([[[True], [False], [False], [True]]])
     lrn = learner([0], Fidelity(td_target="max_value"), output="linear")
     b = batch(1, 4, seed=3, terminal=term)
-    net = lrn.qnet.nets[0]
-    targets = lrn.targets(0, b)
+    net = lrn.mlp
+    targets = lrn.targets(b)
     with torch.no_grad():
         best = net(b["next", "observation"].flatten(2)).max(-1).values
     taken = targets.gather(-1, b["action"][..., None])[..., 0]
@@ -81,7 +81,7 @@ def test_keras_mse_averages_over_outputs_and_real_samples():
 
 def test_update_equals_two_keras_epochs_of_an_independent_torch_model():
     lrn = learner([0], Fidelity(train_map_plane="map"))
-    net = lrn.qnet.nets[0]
+    net = lrn.mlp
     ref = nn.Sequential(nn.Linear(IN, 16), nn.ReLU(), nn.Linear(16, 4), nn.Softmax(-1))
     with torch.no_grad():
         ref[0].weight.copy_(net.weights[0][0].T)
@@ -99,7 +99,7 @@ def test_update_equals_two_keras_epochs_of_an_independent_torch_model():
         opt.zero_grad()
         nn.functional.mse_loss(ref(x), y).backward()
         opt.step()
-    lrn.update(0, b, torch.ones(1, 10, dtype=torch.bool), torch.tensor([True]))
+    lrn.update(b, torch.ones(1, 10, dtype=torch.bool), torch.tensor([True]))
     assert torch.allclose(net.weights[0][0].T, ref[0].weight, atol=1e-6)
     assert torch.allclose(net.weights[1][0].T, ref[2].weight, atol=1e-6)
     assert torch.allclose(net.biases[1][0, 0], ref[2].bias, atol=1e-6)
@@ -113,9 +113,9 @@ def test_each_seeds_update_is_independent_of_the_batch(optimizer):
     mask = torch.ones(3, 8, dtype=torch.bool)
     mask[0, 5:] = False
     for _ in range(3):
-        batched.update(0, b3, mask, torch.tensor([True, True, True]))
-        alone.update(0, b3[1:2], mask[1:2], torch.tensor([True]))
-    for a, b in zip(alone.qnet.parameters(), batched.qnet.parameters()):
+        batched.update(b3, mask, torch.tensor([True, True, True]))
+        alone.update(b3[1:2], mask[1:2], torch.tensor([True]))
+    for a, b in zip(alone.mlp.parameters(), batched.mlp.parameters()):
         assert torch.allclose(a[0], b[1], atol=5e-7)
 
 
@@ -123,14 +123,14 @@ def test_masked_rows_keep_their_weights_and_rmsprop_state():
     lrn = learner([0, 1], optimizer="rmsprop", lr=0.001)
     b = batch(2, 8)
     mask = torch.ones(2, 8, dtype=torch.bool)
-    lrn.update(0, b, mask, torch.tensor([True, True]))
-    opt = lrn.optimizers[0]
-    before = [p.detach().clone() for p in lrn.qnet.parameters()]
-    state = [opt.state[p]["square_avg"].clone() for p in lrn.qnet.parameters()]
-    lrn.update(0, b, mask, torch.tensor([True, False]))
-    for p, old, sq in zip(lrn.qnet.parameters(), before, state):
+    lrn.update(b, mask, torch.tensor([True, True]))
+    opt = lrn.optimizer
+    before = [p.detach().clone() for p in lrn.mlp.parameters()]
+    state = [opt.state[p]["square_avg"].clone() for p in lrn.mlp.parameters()]
+    lrn.update(b, mask, torch.tensor([True, False]))
+    for p, old, sq in zip(lrn.mlp.parameters(), before, state):
         assert torch.equal(p[1], old[1]) and torch.equal(opt.state[p]["square_avg"][1], sq[1])
-    assert not torch.equal(lrn.qnet.nets[0].weights[0][0], before[0][0])
+    assert not torch.equal(lrn.mlp.weights[0][0], before[0][0])
 
 
 def test_step_rows_on_a_fresh_rmsprop_leaves_masked_state_at_zero():
@@ -154,26 +154,26 @@ def test_departure_3_zeroes_the_map_plane_only_in_training_inputs():
 
 def test_departure_2_output_layer():
     x = torch.rand(1, 5, IN)
-    soft = learner([0]).qnet.nets[0](x)
-    linear = learner([0], output="linear").qnet.nets[0](x)
+    soft = learner([0]).mlp(x)
+    linear = learner([0], output="linear").mlp(x)
     assert torch.allclose(soft, torch.softmax(linear, -1), atol=1e-6)
 
 
 def test_departure_6_recreate_draws_fresh_weights_and_forgets_optimizer_state():
     lrn = learner([0, 1], optimizer="rmsprop", lr=0.001)
     b = batch(2, 8)
-    lrn.update(0, b, torch.ones(2, 8, dtype=torch.bool), torch.tensor([True, True]))
-    trained = [p.detach().clone() for p in lrn.qnet.parameters()]
+    lrn.update(b, torch.ones(2, 8, dtype=torch.bool), torch.tensor([True, True]))
+    trained = [p.detach().clone() for p in lrn.mlp.parameters()]
     lrn.recreate(torch.tensor([False, True]))
-    for p, old in zip(lrn.qnet.parameters(), trained):
+    for p, old in zip(lrn.mlp.parameters(), trained):
         assert torch.equal(p[0], old[0])
-        assert torch.count_nonzero(lrn.optimizers[0].state[p]["square_avg"][1]) == 0
-    assert torch.count_nonzero(lrn.qnet.nets[0].biases[0][1]) == 0
-    assert not torch.equal(lrn.qnet.nets[0].weights[0][1], trained[0][1])
+        assert torch.count_nonzero(lrn.optimizer.state[p]["square_avg"][1]) == 0
+    assert torch.count_nonzero(lrn.mlp.biases[0][1]) == 0
+    assert not torch.equal(lrn.mlp.weights[0][1], trained[0][1])
 
 
 def test_multiply_adds_of_the_papers_update_on_9x9():
     net = SeedBatchedMLP([0], [3 * 81, 1013, 4], "relu", "softmax")
-    lrn = PaperLearner(SwarmQNetwork([net], 1), ModelConfig(), Fidelity())
+    lrn = PaperLearner(net, ModelConfig(), Fidelity())
     # PAPER's "about 90 million multiply-adds per network update"
-    assert 85e6 < lrn.multiply_adds(0, 60) < 95e6
+    assert 85e6 < lrn.multiply_adds(60) < 95e6

@@ -19,12 +19,11 @@ def test_keras_default_initialisation():
 
 
 def test_a_seeds_weights_do_not_depend_on_the_batch():
-    alone = SeedBatchedMLP([3], [20, 8, 4], stream=1)
-    batched = SeedBatchedMLP([0, 1, 2, 3, 4], [20, 8, 4], stream=1)
+    alone = SeedBatchedMLP([3], [20, 8, 4], nets_per_seed=2)
+    batched = SeedBatchedMLP([0, 1, 2, 3, 4], [20, 8, 4], nets_per_seed=2)
     for a, b in zip(alone.parameters(), batched.parameters()):
-        assert torch.equal(a[0], b[3])
-    other_stream = SeedBatchedMLP([3], [20, 8, 4], stream=2)
-    assert not torch.equal(alone.weights[0], other_stream.weights[0])
+        assert torch.equal(a[0:2], b[6:8])  # rows s * 2 + m
+    assert not torch.equal(alone.weights[0][0], alone.weights[0][1])  # each UAV's network its own
 
 
 def test_forward_applies_each_seeds_weights():
@@ -56,21 +55,25 @@ def test_reinitialise_changes_only_the_given_seeds():
 
 
 def test_swarm_routes_each_uav_to_its_network():
-    local = SwarmQNetwork([SeedBatchedMLP([0], [6, 5, 4], stream=i) for i in range(3)], 3)
-    obs = torch.randn(1, 3, 1, 2, 3)
+    mlp = SeedBatchedMLP([0, 1], [6, 5, 4], nets_per_seed=3)
+    local = SwarmQNetwork(mlp, 3)
+    obs = torch.randn(2, 3, 1, 2, 3)
     out = local(obs)
-    for i in range(3):
-        assert torch.allclose(out[:, i], local.nets[i](obs[:, i].flatten(1)[:, None])[:, 0])
-    shared = SwarmQNetwork([SeedBatchedMLP([0], [6, 5, 4])], 3)
+    for s in range(2):
+        for i in range(3):
+            row = s * 3 + i
+            h = torch.relu(obs[s, i].flatten() @ mlp.weights[0][row] + mlp.biases[0][row, 0])
+            assert torch.allclose(out[s, i], h @ mlp.weights[1][row] + mlp.biases[1][row, 0], atol=1e-6)
+    shared = SwarmQNetwork(SeedBatchedMLP([0], [6, 5, 4]), 3)
     same = torch.randn(1, 1, 1, 2, 3).expand(1, 3, 1, 2, 3)
     out = shared(same)
     assert torch.equal(out[:, 0], out[:, 1]) and torch.equal(out[:, 1], out[:, 2])
 
 
 def test_save_and_load_round_trip(tmp_path):
-    qnet = SwarmQNetwork([SeedBatchedMLP([4, 7], [6, 5, 4], "tanh", "softmax", stream=i) for i in range(2)], 2)
-    save_swarm(qnet, tmp_path / "n.pt", "local", 2)
+    qnet = SwarmQNetwork(SeedBatchedMLP([4, 7], [6, 5, 4], "tanh", "softmax", nets_per_seed=2), 2)
+    save_swarm(qnet, tmp_path / "n.pt")
     loaded, meta = load_swarm(tmp_path / "n.pt")
     obs = torch.randn(2, 2, 1, 2, 3)
     assert torch.equal(loaded(obs), qnet(obs))
-    assert meta["seeds"] == [4, 7] and meta["mode"] == "local"
+    assert meta["seeds"] == [4, 7] and meta["nets_per_seed"] == 2

@@ -4,12 +4,13 @@ schema with replayable plans, and the wiring of the loop-level fidelity switches
 import pytest
 import torch
 
-from conftest import make_config
 from uavswarm import training
 from uavswarm.learner import PaperLearner
 from uavswarm.nets import load_swarm
 from uavswarm.replay import replay
 from uavswarm.results import read_results
+
+from conftest import make_config
 
 TINY = ("map=5x5", "uavs=2", "max_cycles=80")
 
@@ -34,8 +35,9 @@ def test_a_seed_alone_equals_the_same_seed_in_a_batch(tmp_path, mode):
     assert a["best"] == b["best"] and a["eval"] == b["eval"]
     net_a, _ = load_swarm(out_a / "networks.pt")
     net_b, _ = load_swarm(out_b / "networks.pt")
+    m = net_a.mlp.nets_per_seed
     for pa, pb in zip(net_a.parameters(), net_b.parameters()):
-        assert torch.allclose(pa[0], pb[3], atol=1e-5)
+        assert torch.allclose(pa[0:m], pb[3 * m : 4 * m], atol=1e-5)
     # and the other seeds really are different runs
     assert batched["runs"][0]["episodes"] != batched["runs"][3]["episodes"]
 
@@ -50,7 +52,8 @@ def test_results_schema_and_plans_replay_exactly(tmp_path):
     results, out = run(tmp_path, "r", "seeds=[0,1]", "episodes=3")
     assert read_results(out) == results
     assert set(results) == {"config", "map", "runs", "summary"}
-    assert results["map"] == {"name": "5x5", "grid": [".....", ".#.#.", ".....", ".#.#.", "....."], "starts": [[0, 0]] * 2}
+    grid = [".....", ".#.#.", ".....", ".#.#.", "....."]
+    assert results["map"] == {"name": "5x5", "grid": grid, "starts": [[0, 0]] * 2}
     layout = make_config(*TINY).layout
     for run_ in results["runs"]:
         assert [e["episode"] for e in run_["episodes"]] == [0, 1, 2]
@@ -86,7 +89,7 @@ def test_departure_6_recreates_the_global_network_after_each_episode(tmp_path, m
         original(self, rows)
 
     monkeypatch.setattr(PaperLearner, "recreate", spy)
-    results, _ = run(tmp_path, "g", "mode=global", "seeds=[0,1]", "episodes=3")
+    run(tmp_path, "g", "mode=global", "seeds=[0,1]", "episodes=3")
     assert sum(int(r.sum()) for r in calls) == 2 * 2  # after episodes 0 and 1 of each seed, not the last
     calls.clear()
     run(tmp_path, "never", "mode=global", "seeds=[0,1]", "episodes=3", "fidelity.global_net_reset=never")
@@ -95,24 +98,28 @@ def test_departure_6_recreates_the_global_network_after_each_episode(tmp_path, m
 
 
 def test_departure_8_collective_memory_only_in_global_mode():
-    env = training.make_env(make_config(*TINY))
-    assert training.make_memories(make_config(*TINY, "mode=global"), env).collective is False
-    assert training.make_memories(make_config(*TINY, "mode=global", "fidelity.global_memory=collective"), env).collective
-    assert not training.make_memories(make_config(*TINY, "mode=local", "fidelity.global_memory=collective"), env).collective
+    env = training.make_env(make_config(*TINY), per_uav_steps=False)
+
+    def collective(*overrides):
+        return training.make_memories(make_config(*TINY, *overrides), env).collective
+
+    assert not collective("mode=global")
+    assert collective("mode=global", "fidelity.global_memory=collective")
+    assert not collective("mode=local", "fidelity.global_memory=collective")
 
 
 def test_departure_7_own_plane_gives_four_input_planes():
     cfg = make_config(*TINY, "fidelity.uav_identity=own_plane")
-    env = training.make_env(cfg)
+    env = training.make_env(cfg, per_uav_steps=False)
     assert env.n_planes == 4
-    assert training.make_networks(cfg, env.n_planes * env.n_cells).nets[0].sizes[0] == 4 * 25
+    assert training.make_networks(cfg, env.n_planes * env.n_cells).mlp.sizes[0] == 4 * 25
 
 
 def test_departure_9_next_state_switch_changes_the_run(tmp_path):
     own, _ = run(tmp_path, "own", "seeds=[0]", "episodes=2")
     after, _ = run(tmp_path, "after", "seeds=[0]", "episodes=2", "fidelity.next_state=after_cycle")
     assert own["runs"][0]["episodes"][0]["loss"] != after["runs"][0]["episodes"][0]["loss"]
-    assert not training.make_env(make_config(*TINY, "fidelity.next_state=after_cycle")).solo_observation
+    assert not training.make_env(make_config(*TINY, "fidelity.next_state=after_cycle"), False).solo_observation
 
 
 def test_textbook_fidelity_trains(tmp_path):

@@ -101,13 +101,14 @@ def bench_train(args: argparse.Namespace) -> None:
         cfg = paper_config(mode, list(range(S)))
         with tempfile.TemporaryDirectory() as tmp:
             parts = build(cfg, tmp)
-            loop(cfg, parts, max_steps=warm_cycles * n)  # fill every memory: all updates below are full-size
+            per_cycle = n if mode == "global" else 1  # env steps per cycle
+            loop(cfg, parts, max_steps=warm_cycles * per_cycle)  # fill every memory: updates below are full-size
             start = time.perf_counter()
-            steps = loop(cfg, parts, max_steps=timed_cycles * n)
+            loop(cfg, parts, max_steps=timed_cycles * per_cycle)
             seconds = time.perf_counter() - start
             parts.collector.shutdown()
-        updates = steps * S
-        flops = 2 * parts.learner.multiply_adds(0, memory) * updates
+        updates = timed_cycles * n * S  # one update per agent-action
+        flops = 2 * parts.learner.multiply_adds(memory) * updates
         gflops = flops / seconds / 1e9
         per_action = seconds / updates
         print(

@@ -22,7 +22,7 @@ from torchrl.modules import QValueActor
 from torchrl.objectives import DQNLoss, ValueEstimators
 
 from uavswarm.config import Fidelity, ModelConfig
-from uavswarm.nets import SeedBatchedMLP, SwarmQNetwork
+from uavswarm.nets import SeedBatchedMLP
 
 MAP_PLANE = 0  # index of the map plane in the observation
 
@@ -80,84 +80,72 @@ def forget_rows(optimizer: torch.optim.Optimizer, rows: torch.Tensor) -> None:
 class PaperLearner:
     """Fits the swarm's networks the way the authors' code does.
 
+    Works on network rows (seed x network, see :class:`SeedBatchedMLP`): a batch ``[R, K]``
+    holds the memory each row trains on.
+
     Args:
-        qnet: the swarm's networks (one shared or one per UAV).
+        mlp: the networks.
         model: the system's hyperparameters.
         fidelity: the departure switches (1, 2 and 3 act here).
         n_actions: size of the action set.
     """
 
-    def __init__(self, qnet: SwarmQNetwork, model: ModelConfig, fidelity: Fidelity, n_actions: int = 4):
-        self.qnet = qnet
+    def __init__(self, mlp: SeedBatchedMLP, model: ModelConfig, fidelity: Fidelity, n_actions: int = 4):
+        self.mlp = mlp
         self.model = model
         self.fidelity = fidelity
-        self.optimizers = [make_optimizer(net, model) for net in qnet.nets]
-        self.textbook = (
-            [make_textbook_target(net, n_actions, model.gamma) for net in qnet.nets]
-            if fidelity.td_target == "max_value"
-            else None
-        )
-
-    def _net_index(self, uav: int) -> int:
-        return 0 if len(self.qnet.nets) == 1 else uav
+        self.optimizer = make_optimizer(mlp, model)
+        self.textbook = make_textbook_target(mlp, n_actions, model.gamma) if fidelity.td_target == "max_value" else None
 
     @torch.no_grad()
-    def targets(self, uav: int, batch: TensorDictBase) -> torch.Tensor:
-        """Full 4-vector regression targets ``[S, K, A]`` for the network of ``uav``."""
-        m = self._net_index(uav)
-        net = self.qnet.nets[m]
-        obs = batch["observation"].flatten(start_dim=2)  # [S, K, in] with the map plane
-        targets = net(obs)
+    def targets(self, batch: TensorDictBase) -> torch.Tensor:
+        """Full regression targets ``[R, K, A]``: current outputs, the taken action's replaced."""
+        current = self.mlp(batch["observation"].flatten(start_dim=2))  # with the map plane
         if self.textbook is not None:
-            td_target = self.textbook[m].value_estimator.value_estimate(batch.clone(False)).squeeze(-1)
+            td_target = self.textbook.value_estimator.value_estimate(batch.clone(False)).squeeze(-1)
         else:
-            next_q = net(batch["next", "observation"].flatten(start_dim=2))
+            next_q = self.mlp(batch["next", "observation"].flatten(start_dim=2))
             td_target = batch["next", "reward"].squeeze(-1) + self.model.gamma * next_q.argmax(-1).float()
-        return targets.scatter(-1, batch["action"].unsqueeze(-1), td_target.unsqueeze(-1))
+        return current.scatter(-1, batch["action"].unsqueeze(-1), td_target.unsqueeze(-1))
 
     def fit_inputs(self, batch: TensorDictBase) -> torch.Tensor:
-        """Training inputs ``[S, K, in]``: with the map plane zeroed (departure 3) or as stored."""
+        """Training inputs ``[R, K, in]``: with the map plane zeroed (departure 3) or as stored."""
         obs = batch["observation"]
         if self.fidelity.train_map_plane == "zeros":
             obs = obs.clone()
             obs[:, :, MAP_PLANE] = 0.0
         return obs.flatten(start_dim=2)
 
-    def update(self, uav: int, batch: TensorDictBase, mask: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
-        """Fit the network of ``uav`` on ``batch`` ``[S, K]`` (``mask`` marks real entries).
+    def update(self, batch: TensorDictBase, mask: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+        """Fit on ``batch`` ``[R, K]`` (``mask`` marks real entries); only ``rows`` ``[R]`` change.
 
-        Only the seeds in ``rows`` ``[S]`` change. Returns each seed's loss, averaged over the
-        epochs (Keras' ``history``), as ``[S]``.
+        Returns each row's loss, averaged over the epochs (Keras' ``history``), as ``[R]``.
         """
-        m = self._net_index(uav)
-        net, optimizer = self.qnet.nets[m], self.optimizers[m]
-        targets = self.targets(uav, batch)
+        targets = self.targets(batch)
         inputs = self.fit_inputs(batch)
         weight = (mask & rows[:, None]).float()
         count = weight.sum(-1).clamp_min(1.0)
         losses = []
         for _ in range(self.model.epochs):
-            optimizer.zero_grad()
-            per_seed = keras_mse(net(inputs), targets, weight, count)
-            per_seed.sum().backward()
-            step_rows(optimizer, rows)
-            losses.append(per_seed.detach())
+            self.optimizer.zero_grad()
+            per_row = keras_mse(self.mlp(inputs), targets, weight, count)
+            per_row.sum().backward()
+            step_rows(self.optimizer, rows)
+            losses.append(per_row.detach())
         return torch.stack(losses).mean(0)
 
     def recreate(self, rows: torch.Tensor) -> None:
-        """Create the networks afresh for the seeds in ``rows`` (departure 6, global mode)."""
-        for net, optimizer in zip(self.qnet.nets, self.optimizers):
-            net.reinitialise(rows)
-            forget_rows(optimizer, rows)
+        """Create the networks in ``rows`` afresh (departure 6, global mode)."""
+        self.mlp.reinitialise(rows)
+        forget_rows(self.optimizer, rows)
 
-    def multiply_adds(self, uav: int, batch_size: int) -> int:
-        """Multiply-adds of one update on ``batch_size`` transitions, for one seed.
+    def multiply_adds(self, batch_size: int) -> int:
+        """Multiply-adds of one update of one row on ``batch_size`` transitions.
 
         Two forward passes make the targets; each epoch is a forward pass and a backward pass
         (weight gradients of every layer, input gradients of all but the first).
         """
-        net = self.qnet.nets[self._net_index(uav)]
-        layers = list(zip(net.sizes[:-1], net.sizes[1:]))
+        layers = list(zip(self.mlp.sizes[:-1], self.mlp.sizes[1:]))
         forward = sum(a * b for a, b in layers)
         backward = forward + sum(a * b for a, b in layers[1:])
         return batch_size * (2 * forward + self.model.epochs * (forward + backward))

@@ -38,7 +38,7 @@ N_ACTIONS = 4
 
 
 # ---------------------------------------------------------------------------- the parts
-def make_env(cfg: TrainConfig, per_uav_steps: bool = True) -> CoverageEnv:
+def make_env(cfg: TrainConfig, per_uav_steps: bool) -> CoverageEnv:
     """The environment with the fidelity switches that shape observations (4, 5, 7, 9)."""
     fid, rewards = cfg.fidelity, cfg.model.rewards
     return CoverageEnv(
@@ -62,11 +62,8 @@ def make_env(cfg: TrainConfig, per_uav_steps: bool = True) -> CoverageEnv:
 def make_networks(cfg: TrainConfig, in_features: int) -> SwarmQNetwork:
     """One network per UAV (local) or one shared (global), each with weights per seed."""
     sizes = [in_features, *cfg.model.hidden, N_ACTIONS]
-    nets = [
-        SeedBatchedMLP(cfg.seeds, sizes, cfg.model.hidden_activation, cfg.fidelity.output, stream=m)
-        for m in range(cfg.n_nets)
-    ]
-    return SwarmQNetwork(nets, cfg.n_uavs).to(cfg.device)
+    mlp = SeedBatchedMLP(cfg.seeds, sizes, cfg.model.hidden_activation, cfg.fidelity.output, cfg.n_nets)
+    return SwarmQNetwork(mlp, cfg.n_uavs).to(cfg.device)
 
 
 def make_policy(cfg: TrainConfig, qnet: SwarmQNetwork, env: CoverageEnv):
@@ -124,8 +121,9 @@ class EpisodeBook:
         self.returns += torch.where(rows, reward.double(), 0.0)
 
     def record_loss(self, loss: torch.Tensor, rows: torch.Tensor) -> None:
-        self.loss_sum += torch.where(rows, loss.double(), 0.0)
-        self.loss_count += rows.long()
+        """Add the losses ``[S, k]`` of the networks that trained (``rows`` ``[S, k]``)."""
+        self.loss_sum += torch.where(rows, loss.double(), 0.0).sum(1)
+        self.loss_count += rows.long().sum(1)
 
     def end_episodes(self, rows: torch.Tensor, final: TensorDict, epsilon: torch.Tensor) -> list[tuple]:
         """Close the episodes of the seeds in ``rows``: ``(seed index, record, agent-steps/s)``.
@@ -178,12 +176,18 @@ class Parts:
 
 
 def build(cfg: TrainConfig, out_dir: Path) -> Parts:
-    """Build the environment, networks, policy, learner, memories, collector and loggers."""
+    """Build the environment, networks, policy, learner, memories, collector and loggers.
+
+    Global mode steps the environment one UAV action at a time: the next UAV decides with the
+    shared network already fitted on the previous UAV's transition, as in the authors' loop.
+    Local mode steps whole cycles: UAV ``i``'s network sees only UAV ``i``'s transitions, so
+    fitting all of them after the cycle, in one batched update, is the same computation.
+    """
     out_dir = Path(out_dir)
-    env = make_env(cfg)
+    env = make_env(cfg, per_uav_steps=cfg.mode == "global")
     qnet = make_networks(cfg, env.n_planes * env.n_cells)
     policy, explorer = make_policy(cfg, qnet, env)
-    learner = PaperLearner(qnet, cfg.model, cfg.fidelity, N_ACTIONS)
+    learner = PaperLearner(qnet.mlp, cfg.model, cfg.fidelity, N_ACTIONS)
     memories = make_memories(cfg, env)
     collector = Collector(
         env, policy, frames_per_batch=len(cfg.seeds), total_frames=-1, auto_register_policy_transforms=False
@@ -191,51 +195,62 @@ def build(cfg: TrainConfig, out_dir: Path) -> Parts:
     return Parts(env, qnet, explorer, learner, memories, collector, make_loggers(cfg, out_dir), EpisodeBook(cfg))
 
 
+def transition_of(data: TensorDict, uav: int) -> TensorDict:
+    """UAV ``uav``'s transition ``[S]`` (its next state is set once it exists)."""
+    nxt = data["next"]
+    return TensorDict(
+        {
+            "observation": data["agents", "observation"][:, uav],
+            "action": data["agents", "action"][:, uav],
+            "next": {"reward": nxt["agents", "reward"][:, uav], "terminated": nxt["agents", "completes"][:, uav, None]},
+        },
+        batch_size=data.batch_size,
+    )
+
+
 def loop(cfg: TrainConfig, parts: Parts, max_steps: int | None = None) -> int:
-    """Run until every seed has trained its episodes (or ``max_steps`` UAV actions); returns the steps."""
+    """Run until every seed has trained its episodes (or ``max_steps`` env steps); returns the steps."""
     S, n = len(cfg.seeds), cfg.n_uavs
     memories, learner, book = parts.memories, parts.learner, parts.book
+    per_uav = parts.env.per_uav_steps
     after_cycle = cfg.fidelity.next_state == "after_cycle"
     pending: list[tuple[int, TensorDict, torch.Tensor]] = []
     progress = tqdm(total=S * cfg.episodes, desc="episodes", disable=not cfg.progress, dynamic_ncols=True)
 
-    def store_and_fit(uav: int, transition: TensorDict, rows: torch.Tensor) -> None:
-        memories.add(uav, transition, rows)
-        if rows.any():
-            batch, mask = memories.batch(uav)
-            book.record_loss(learner.update(uav, batch, mask, rows), rows)
-
     step = 0
     for step, data in enumerate(parts.collector, start=1):
-        data = data[:, 0]  # [S]: one UAV action of every seed
-        uav = (step - 1) % n
+        data = data[:, 0]  # [S]: one UAV action (global) or one cycle (local) of every seed
         nxt = data["next"]
-        rows = nxt["agents", "acted"][:, uav] & ~book.finished
-        action = data["agents", "action"][:, uav]
-        reward = nxt["agents", "reward"][:, uav]  # [S, 1]
-        book.record_action(uav, data["cycles"][:, 0], action, reward.squeeze(-1), rows)
-        terminal = nxt["agents", "completes"][:, uav, None]
-        transition = TensorDict(
-            {
-                "observation": data["agents", "observation"][:, uav],
-                "action": action,
-                "next": {"reward": reward, "terminated": terminal},
-            },
-            batch_size=(S,),
-        )
-        if after_cycle:
-            pending.append((uav, transition, rows))
+        uavs = [(step - 1) % n] if per_uav else list(range(n))
+        for i in uavs:
+            rows = nxt["agents", "acted"][:, i] & ~book.finished
+            book.record_action(i, data["cycles"][:, 0], data["agents", "action"][:, i],
+                               nxt["agents", "reward"][:, i, 0], rows)  # fmt: skip
+            pending.append((i, transition_of(data, i), rows))
+        cycle_over = uavs[-1] == n - 1
+        if after_cycle and not cycle_over:
+            continue  # the textbook next state exists only once the cycle is over
+        key = ("agents", "observation") if after_cycle else ("agents", "solo_observation")
+        for i, transition, rows in pending:
+            transition.set(("next", "observation"), nxt[key][:, i])
+            memories.add(i, transition, rows)
+        if per_uav:
+            for i, _, rows in pending:  # the shared network, UAV after UAV
+                if rows.any():
+                    batch, mask = memories.batch(i)
+                    book.record_loss(learner.update(batch, mask, rows)[:, None], rows[:, None])
         else:
-            transition.set(("next", "observation"), nxt["agents", "solo_observation"][:, uav])
-            store_and_fit(uav, transition, rows)
-        if uav < n - 1:
+            rows = torch.stack([r for _, _, r in pending], dim=1)  # [S, n]
+            if rows.any():
+                batches = [memories.batch(i) for i in range(n)]
+                batch = torch.stack([b for b, _ in batches], dim=1).reshape(S * n, -1)
+                mask = torch.stack([m for _, m in batches], dim=1).reshape(S * n, -1)
+                losses = learner.update(batch, mask, rows.reshape(-1)).reshape(S, n)
+                book.record_loss(losses, rows)
+        pending.clear()
+        if not cycle_over:
             continue
 
-        # the cycle is over: the next state of the textbook transitions exists now
-        for i, tr, r in pending:
-            tr.set(("next", "observation"), nxt["agents", "observation"][:, i])
-            store_and_fit(i, tr, r)
-        pending.clear()
         ended = nxt["done"][:, 0] & ~book.finished
         if ended.any():
             for s, record, rate in book.end_episodes(ended, nxt, parts.explorer.eps):
@@ -317,7 +332,7 @@ def finish_run(cfg: TrainConfig, out_dir: Path, qnet: SwarmQNetwork, runs: list[
     """Write ``results.json``, the weights, ``paths.png`` and the TensorBoard extras."""
     config = config_record(cfg)
     results = make_results(config, cfg.layout.to_dict(), runs)
-    save_swarm(qnet, out_dir / "networks.pt", cfg.mode, cfg.n_uavs)
+    save_swarm(qnet, out_dir / "networks.pt")
     panels = []
     for run, logger in zip(runs, loggers):
         best = run["best"]
