@@ -25,8 +25,8 @@ test: $(STAMP)  ## the fast test suite (what CI runs)
 test-slow: $(STAMP)  ## the slow tests too
 	$(PY) -m pytest -m "slow or not slow"
 
-train: $(STAMP)  ## train the paper's system on 8x8 with 2 UAVs, local networks, 5 seeds
-	$(PY) -m uavswarm.train map=8x8 uavs=2 mode=local $(ARGS)
+train: $(STAMP)  ## the paper's system on 8x8, 2 UAVs, local networks, 5 seeds, 10 episodes (a few minutes)
+	$(PY) -m uavswarm.train map=8x8 uavs=2 mode=local episodes=10 $(ARGS)
 
 tb: $(STAMP)  ## TensorBoard on outputs/
 	$(VENV)/bin/tensorboard --logdir outputs
