@@ -106,7 +106,7 @@ class EpisodeBook:
         self.episode = [0] * S
         self.records: list[list[dict]] = [[] for _ in range(S)]
         self.plans: list[dict[int, list[list[int]]]] = [{} for _ in range(S)]
-        self.finished = torch.zeros(S, dtype=torch.bool)
+        self.finished = torch.zeros(S, dtype=torch.bool, device=cfg.device)  # beside the env's flags
         self.returns = torch.zeros(S, dtype=torch.float64)
         self.loss_sum = torch.zeros(S, dtype=torch.float64)
         self.loss_count = torch.zeros(S, dtype=torch.long)
@@ -115,6 +115,8 @@ class EpisodeBook:
         self.acted = torch.zeros(S, cfg.max_cycles, n, dtype=torch.bool)
 
     def record_action(self, uav: int, cycle: torch.Tensor, action: torch.Tensor, reward, rows) -> None:
+        """Note UAV ``uav``'s action and reward ``[S]`` for the seeds in ``rows``."""
+        cycle, action, reward, rows = cycle.cpu(), action.cpu(), reward.cpu(), rows.cpu()
         idx = rows.nonzero().flatten()
         self.actions[idx, cycle[idx], uav] = action[idx]
         self.acted[idx, cycle[idx], uav] = True
@@ -122,6 +124,7 @@ class EpisodeBook:
 
     def record_loss(self, loss: torch.Tensor, rows: torch.Tensor) -> None:
         """Add the losses ``[S, k]`` of the networks that trained (``rows`` ``[S, k]``)."""
+        loss, rows = loss.cpu(), rows.cpu()
         self.loss_sum += torch.where(rows, loss.double(), 0.0).sum(1)
         self.loss_count += rows.long().sum(1)
 
@@ -131,6 +134,7 @@ class EpisodeBook:
         The rate is wall-clock and goes to TensorBoard only: ``results.json`` stays reproducible.
         """
         closed = []
+        final = final.cpu()
         for s in rows.nonzero().flatten().tolist():
             cycles = int(final["cycles"][s])
             acted = self.acted[s, :cycles]
