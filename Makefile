@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 export RL_WARNINGS := 0
 export PYTHONWARNINGS := ignore::DeprecationWarning
 
-.PHONY: install test test-slow train tb bench lint format clean
+.PHONY: install test test-slow train plan plan-paper tb bench lint format clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -27,6 +27,12 @@ test-slow: $(STAMP)  ## the slow tests too
 
 train: $(STAMP)  ## the paper's system on 8x8, 2 UAVs, local networks, 5 seeds, 10 episodes (a few minutes)
 	$(PY) -m uavswarm.train map=8x8 uavs=2 mode=local episodes=10 $(ARGS)
+
+plan: $(STAMP)  ## every planner on one case, e.g. make plan ARGS="map=9x9 uavs=3"
+	$(PY) -m uavswarm.plan -m planner=optimal,greedy,partition,boustrophedon $(ARGS)
+
+plan-paper: $(STAMP)  ## every planner on the paper's 15 cases (outputs/plan-multirun/...)
+	$(PY) -m uavswarm.plan -m planner=optimal,greedy,partition,boustrophedon map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 $(ARGS)
 
 tb: $(STAMP)  ## TensorBoard on outputs/
 	$(VENV)/bin/tensorboard --logdir outputs

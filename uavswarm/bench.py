@@ -118,6 +118,15 @@ def bench_train(args: argparse.Namespace) -> None:
         )
 
 
+def _register_planners() -> None:
+    from uavswarm.planners.bench import bench_planners
+
+    benchmark("planners")(bench_planners)
+
+
+_register_planners()
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", choices=[*BENCHMARKS, []], help="benchmarks to run (default: all)")

@@ -29,6 +29,10 @@ instead of a whole cycle: the authors' code trains after every single action and
 decides with the updated network, which a cycle-level step cannot express. Mid-cycle the
 observation stays the cycle-start snapshot; ``done`` is reported at the end of the cycle.
 
+``reward="coverage"`` replaces the paper's rewards by one that matches the metric: every action
+costs ``step_cost`` and each free cell a UAV is the first to cover earns ``coverage_bonus``, so an
+episode's return is ``coverage_bonus * (cells covered) - step_cost * (total actions)``.
+
 ``solo_observation=True`` adds ``("agents", "solo_observation")``: the snapshot with only that
 UAV's move applied, the "next state" the authors' code stores (departure 9).
 """
@@ -43,11 +47,7 @@ from torchrl.data import Binary, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from uavswarm.errors import UavswarmError
-from uavswarm.maps import make_map
-
-# Row and column offsets of the actions: 0 north (row-1), 1 east, 2 south, 3 west, 4 hover.
-MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1), (0, 0))
-ACTION_NAMES = ("north", "east", "south", "west", "hover")
+from uavswarm.maps import MOVES, make_map
 
 NEW_CELL_REWARD = 29.40
 REVISIT_REWARD = -31.66
@@ -71,7 +71,9 @@ class CoverageEnv(EnvBase):
         position_trail: departure 5 (see the module docstring).
         solo_observation: also emit ``("agents", "solo_observation")``.
         per_uav_steps: one ``step`` per UAV action instead of per cycle.
-        new_cell_reward, revisit_reward, invalid_reward: the reward constants.
+        new_cell_reward, revisit_reward, invalid_reward: the paper's reward constants.
+        reward: ``paper`` or ``coverage`` (see the module docstring).
+        step_cost, coverage_bonus: the ``coverage`` reward's constants.
         device: torch device of every tensor.
     """
 
@@ -93,11 +95,16 @@ class CoverageEnv(EnvBase):
         new_cell_reward: float = NEW_CELL_REWARD,
         revisit_reward: float = REVISIT_REWARD,
         invalid_reward: float = INVALID_REWARD,
+        reward: str = "paper",
+        step_cost: float = 1.0,
+        coverage_bonus: float = 1.0,
         device: str | torch.device = "cpu",
     ):
         batch_size = torch.Size(batch_size)
         if len(batch_size) != 1 or batch_size[0] < 1:
             raise UavswarmError(f"batch_size must be (S,) with S >= 1, got {tuple(batch_size)}")
+        if reward not in ("paper", "coverage"):
+            raise UavswarmError(f"reward must be paper or coverage, got {reward!r}")
         if not isinstance(max_cycles, int) or max_cycles < 1:
             raise UavswarmError(f"max_cycles must be a positive integer, got {max_cycles!r}")
         layout = make_map("grid", list(grid), n_uavs, starts)
@@ -119,6 +126,9 @@ class CoverageEnv(EnvBase):
         self.new_cell_reward = float(new_cell_reward)
         self.revisit_reward = float(revisit_reward)
         self.invalid_reward = float(invalid_reward)
+        self.reward_kind = reward
+        self.step_cost = float(step_cost)
+        self.coverage_bonus = float(coverage_bonus)
         self._build_tables()
         self._make_specs()
         self._allocate_state()
@@ -253,12 +263,15 @@ class CoverageEnv(EnvBase):
         revisit = active & ok & seen
         invalid = active & ~ok
         self._revisits[:, i] += revisit
-        reward = torch.where(new, self.new_cell_reward * (1.0 + self._size_bonus / self._snap_unvisited), 0.0)
-        reward = torch.where(revisit, self.revisit_reward - self._revisits[:, i] / self.n_cells, reward)
-        reward = torch.where(invalid, self.invalid_reward, reward)
-        self._reward[:, i] = reward
         moved = active & ok
         newly = moved & ~self._visited.gather(1, target[:, None]).squeeze(1)
+        if self.reward_kind == "paper":
+            reward = torch.where(new, self.new_cell_reward * (1.0 + self._size_bonus / self._snap_unvisited), 0.0)
+            reward = torch.where(revisit, self.revisit_reward - self._revisits[:, i] / self.n_cells, reward)
+            reward = torch.where(invalid, self.invalid_reward, reward)
+        else:
+            reward = torch.where(active, -self.step_cost, 0.0) + torch.where(newly, self.coverage_bonus, 0.0)
+        self._reward[:, i] = reward
         self._visited.scatter_(1, target[:, None], moved[:, None] | self._visited.gather(1, target[:, None]))
         self._covered += newly
         self._pos[:, i] = torch.where(moved, target, cur)

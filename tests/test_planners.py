@@ -1,0 +1,351 @@
+"""Planners: every plan replays in CoverageEnv to its figures; the optimum matches an independent
+brute force on tiny maps, is never beaten by a heuristic and never below its lower bounds; the
+heuristics are deterministic; bad input and impossible coverage are clear errors."""
+
+import functools
+import importlib.util
+import random
+from collections import deque
+
+import pytest
+
+from uavswarm.errors import MapError, UavswarmError
+from uavswarm.maps import PAPER_MAPS, Map, load_map, make_map
+from uavswarm.planners import OBJECTIVES, PLANNERS, load_plans, make_plan, read_plan, write_plan
+from uavswarm.planners.bounds import Bounds
+from uavswarm.planners.grid import Grid
+from uavswarm.replay import replay
+
+HAS_ORTOOLS = importlib.util.find_spec("ortools") is not None
+needs_ortools = pytest.mark.skipif(not HAS_ORTOOLS, reason="OR-Tools not installed (pip install 'uavswarm[exact]')")
+HEURISTICS = ("greedy", "partition", "boustrophedon")
+CASES = [(name, n) for name in PAPER_MAPS for n in (1, 2, 3)]
+MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+
+
+def planner_param(planner):
+    return pytest.param(planner, marks=needs_ortools) if planner == "optimal" else planner
+
+
+ALL_PLANNERS = [planner_param(p) for p in PLANNERS]
+
+
+@functools.cache
+def paper_plan(name, n, planner, objective="total_actions"):
+    """Each (case, planner) is planned once per test session."""
+    return make_plan(load_map(name, n), planner, objective=objective)
+
+
+def useful_lengths(layout, actions):
+    """Per UAV, its actions up to its last move onto a cell no UAV had visited, and the cells
+    those prefixes cover (flown in the env's order, independently of the planners' code)."""
+    pos = [tuple(s) for s in layout.starts]
+    visited = set(pos)
+    useful = [0] * len(pos)
+    for k in range(max(len(a) for a in actions)):
+        for i, moves in enumerate(actions):
+            if k < len(moves):
+                r, c = pos[i]
+                dr, dc = MOVES[moves[k]]
+                if layout.is_free(r + dr, c + dc):
+                    pos[i] = (r + dr, c + dc)
+                if pos[i] not in visited:
+                    visited.add(pos[i])
+                    useful[i] = k + 1
+    covered = {tuple(s) for s in layout.starts}
+    for i, moves in enumerate(actions):
+        r, c = layout.starts[i]
+        for a in moves[: useful[i]]:
+            dr, dc = MOVES[a]
+            if layout.is_free(r + dr, c + dc):
+                r, c = r + dr, c + dc
+            covered.add((r, c))
+    return useful, covered
+
+
+def free_cells(layout):
+    return {(r, c) for r in range(layout.height) for c in range(layout.width) if layout.is_free(r, c)}
+
+
+def assert_replays(plan):
+    result = replay(plan.map, plan.actions)
+    assert result.covered and plan.covered and result.coverage == 1.0
+    assert result.total_actions == plan.total_actions == sum(len(a) for a in plan.actions)
+    assert result.cycles == plan.cycles
+    assert result.invalid_actions == plan.invalid_actions
+    useful, covered = useful_lengths(plan.map, plan.actions)
+    assert sum(useful) == plan.sum_path_lengths
+    assert covered == free_cells(plan.map)  # the useful prefixes alone cover the map
+    assert plan.bound <= plan.value and plan.optimal == (plan.value == plan.bound)
+
+
+# ---------------------------------------------------------------- every planner, every paper case
+
+
+@pytest.mark.parametrize("planner", ALL_PLANNERS)
+@pytest.mark.parametrize(("name", "n"), CASES)
+def test_every_plan_replays_in_the_environment_to_its_figures(planner, name, n):
+    plan = paper_plan(name, n, planner)
+    assert plan.invalid_actions == 0  # no planner makes an invalid move where it can avoid one
+    assert_replays(plan)
+
+
+@needs_ortools
+@pytest.mark.parametrize(("name", "n"), CASES)
+def test_optimum_is_proven_and_no_heuristic_beats_it(name, n):
+    best = paper_plan(name, n, "optimal")
+    assert best.optimal and best.bound == best.total_actions
+    for heuristic in HEURISTICS:
+        assert best.total_actions <= paper_plan(name, n, heuristic).total_actions
+    # lock-step: every UAV acts in every cycle up to the completing one
+    assert best.total_actions > n * (best.cycles - 1)
+    layout_bounds = Bounds(Grid(load_map(name, n)))
+    assert layout_bounds.lower_bound("total_actions") <= best.total_actions
+    assert layout_bounds.lower_bound("makespan") <= best.cycles
+
+
+def test_a_heuristic_is_proven_optimal_when_it_meets_the_counting_bound():
+    # 5x5 with one UAV: 12 cells of the start's opposite colour need 23 moves; greedy takes 23.
+    plan = paper_plan("5x5", 1, "greedy")
+    assert plan.total_actions == 23 and plan.bound == 23 and plan.optimal
+
+
+# ---------------------------------------------------------------- exactness against brute force
+
+TINY = [  # (name, grid, starts, UAVs): small enough for a breadth-first search over every state
+    ("ring", ["...", ".#.", "..."], None, 1),
+    ("ring", ["...", ".#.", "..."], None, 2),
+    ("plus", [".#.", "...", ".#."], [[1, 0]], 1),
+    ("plus", [".#.", "...", ".#."], [[1, 0]], 2),
+    ("plus", [".#.", "...", ".#."], [[1, 0]], 3),
+    ("corridor", ["....", "#.#.", "...."], None, 1),
+    ("corridor", ["....", "#.#.", "...."], None, 2),
+    ("two-starts", ["...", "..."], [[0, 0], [1, 2]], 2),
+]
+
+
+def brute_force_total_actions(layout):
+    """Fewest actions in lock-step (UAV 0..n-1 in turn; invalid actions allowed, as in the env)."""
+    n = len(layout.starts)
+    cells = sorted(free_cells(layout))
+    bit = {cell: 1 << k for k, cell in enumerate(cells)}
+    full = (1 << len(cells)) - 1
+    pos = tuple(tuple(s) for s in layout.starts)
+    mask = 0
+    for p in pos:
+        mask |= bit[p]
+    if mask == full:
+        return 1  # coverage is checked after an action: the first one completes it
+    start = (0, pos, mask)
+    depth = {start: 0}
+    queue = deque([start])
+    while queue:
+        state = queue.popleft()
+        turn, pos, mask = state
+        r, c = pos[turn]
+        for dr, dc in MOVES:
+            cell = (r + dr, c + dc) if layout.is_free(r + dr, c + dc) else (r, c)
+            nxt_mask = mask | bit[cell]
+            if nxt_mask == full:
+                return depth[state] + 1
+            nxt = ((turn + 1) % n, (*pos[:turn], cell, *pos[turn + 1 :]), nxt_mask)
+            if nxt not in depth:
+                depth[nxt] = depth[state] + 1
+                queue.append(nxt)
+    raise AssertionError("not coverable")
+
+
+def brute_force_sum_of_lengths(layout):
+    """Fewest moves in all when any UAV may move at any time and stop whenever it likes."""
+    cells = sorted(free_cells(layout))
+    bit = {cell: 1 << k for k, cell in enumerate(cells)}
+    full = (1 << len(cells)) - 1
+    pos = tuple(tuple(s) for s in layout.starts)
+    mask = 0
+    for p in pos:
+        mask |= bit[p]
+    depth = {(pos, mask): 0}
+    queue = deque([(pos, mask)])
+    while queue:
+        state = queue.popleft()
+        pos, mask = state
+        if mask == full:
+            return depth[state]
+        for i, (r, c) in enumerate(pos):
+            for dr, dc in MOVES:
+                if layout.is_free(r + dr, c + dc):
+                    cell = (r + dr, c + dc)
+                    nxt = ((*pos[:i], cell, *pos[i + 1 :]), mask | bit[cell])
+                    if nxt not in depth:
+                        depth[nxt] = depth[state] + 1
+                        queue.append(nxt)
+    raise AssertionError("not coverable")
+
+
+@needs_ortools
+@pytest.mark.parametrize(("name", "grid", "starts", "n"), TINY)
+def test_optimal_matches_brute_force_on_tiny_maps(name, grid, starts, n):
+    layout = make_map(name, grid, n, starts)
+    total = brute_force_total_actions(layout)
+    total_plan = make_plan(layout, "optimal")
+    assert total_plan.optimal and total_plan.total_actions == total
+    assert_replays(total_plan)
+    # the fewest cycles follow from the fewest actions: z actions end in cycle ceil(z / n)
+    makespan_plan = make_plan(layout, "optimal", objective="makespan")
+    assert makespan_plan.optimal and makespan_plan.cycles == -(-total // n)
+    assert_replays(makespan_plan)
+    lengths = brute_force_sum_of_lengths(layout)
+    lengths_plan = make_plan(layout, "optimal", objective="sum_of_lengths")
+    assert lengths_plan.optimal and lengths_plan.sum_path_lengths == lengths
+    assert_replays(lengths_plan)
+    bounds = Bounds(Grid(layout))
+    assert bounds.lower_bound("total_actions") <= total
+    assert bounds.lower_bound("makespan") <= makespan_plan.cycles
+    assert bounds.lower_bound("sum_of_lengths") <= lengths
+
+
+def test_lower_bounds_are_tight_where_a_counting_argument_decides():
+    # a corridor: one UAV walks it end to end; two from the middle each take one side
+    assert Bounds(Grid(make_map("line", ["....."], 1))).lower_bound("total_actions") == 4
+    middle = make_map("line", ["....."], 2, [[0, 2]])
+    assert Bounds(Grid(middle)).lower_bound("makespan") == 2
+    assert Bounds(Grid(middle)).lower_bound("sum_of_lengths") == 4
+    # dead ends: from the middle of a 1x3 strip one UAV must come back once
+    assert Bounds(Grid(make_map("strip", ["..."], 1, [[0, 1]]))).lower_bound("total_actions") == 3
+
+
+@needs_ortools
+def test_time_limit_returns_the_best_plan_found_with_its_proven_bound():
+    layout = make_map("field", big_map(14, seed=3, density=0.15), 2)
+    plan = make_plan(layout, "optimal", time_limit=0.5)
+    assert plan.covered and plan.bound <= plan.total_actions
+    assert plan.optimal == (plan.bound == plan.total_actions)
+    assert plan.seconds < 10
+
+
+@needs_ortools
+@pytest.mark.slow
+@pytest.mark.parametrize("objective", ["makespan", "sum_of_lengths"])
+@pytest.mark.parametrize(("name", "n"), CASES)
+def test_other_objectives_on_the_paper_cases(objective, name, n):
+    plan = paper_plan(name, n, "optimal", objective)
+    assert plan.optimal
+    assert_replays(plan)
+    paper = paper_plan(name, n, "optimal")
+    if objective == "makespan":
+        assert plan.cycles == paper.cycles  # the paper's optimum needs the fewest cycles too
+    else:
+        assert plan.sum_path_lengths <= paper.sum_path_lengths
+
+
+# ---------------------------------------------------------------- heuristics
+
+
+def test_greedy_breaks_ties_by_row_then_column_then_action_order():
+    layout = make_map("open", ["...", "...", "..."], 2, [[1, 1]])
+    plan = make_plan(layout, "greedy")
+    # UAV 0 from the centre: four cells at distance 1, (0,1) is first -> north; UAV 1 then
+    # finds (1,0) first among the remaining three -> west
+    assert plan.actions[0][0] == 0 and plan.actions[1][0] == 3
+    # next cycle: UAV 0 on (0,1) takes (0,0) (west), UAV 1 on (1,0) takes (2,0) (south)
+    assert plan.actions[0][1] == 3 and plan.actions[1][1] == 2
+    assert make_plan(layout, "greedy").actions == plan.actions
+
+
+@pytest.mark.parametrize("planner", ALL_PLANNERS)
+def test_planners_are_deterministic(planner):
+    layout = load_map("6x6", 3)
+    assert make_plan(layout, planner).actions == make_plan(layout, planner).actions
+
+
+def big_map(size=32, seed=0, density=0.2):
+    """A connected size x size map with random obstacles (cells cut off are made obstacles)."""
+    rng = random.Random(seed)
+    rows = [[rng.random() >= density or (r, c) == (0, 0) for c in range(size)] for r in range(size)]
+    seen = {(0, 0)}
+    queue = deque([(0, 0)])
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in MOVES:
+            cell = (r + dr, c + dc)
+            if 0 <= cell[0] < size and 0 <= cell[1] < size and rows[cell[0]][cell[1]] and cell not in seen:
+                seen.add(cell)
+                queue.append(cell)
+    return ["".join("." if (r, c) in seen else "#" for c in range(size)) for r in range(size)]
+
+
+@pytest.mark.parametrize("planner", HEURISTICS)
+def test_heuristics_cover_a_32x32_map_with_obstacles_quickly(planner):
+    layout = make_map("big", big_map(), 3)
+    plan = make_plan(layout, planner)
+    assert plan.seconds < 20
+    assert_replays(plan)
+
+
+@pytest.mark.parametrize("planner", ALL_PLANNERS)
+def test_walled_in_uav_and_separate_components(planner):
+    # UAV 1 starts on a free cell with no free neighbour: it can only bump (invalid actions);
+    # UAV 2 has a component of its own on the right.
+    layout = make_map("rooms", ["..#..", "..#..", "#.#.#", "#.###", "####."], 3, [[0, 0], [4, 4], [0, 3]])
+    plan = make_plan(layout, planner)
+    assert plan.invalid_actions == len(plan.actions[1]) > 0
+    assert_replays(plan)
+
+
+@pytest.mark.parametrize("planner", ALL_PLANNERS)
+@pytest.mark.parametrize(("grid", "starts"), [(["."], None), (["..", ".."], [[0, 0], [0, 1], [1, 0], [1, 1]])])
+def test_a_map_its_starts_already_cover_takes_the_one_action_the_environment_counts(planner, grid, starts):
+    layout = make_map("covered", grid, len(starts or [None]), starts)
+    plan = make_plan(layout, planner)
+    assert plan.total_actions == plan.cycles == 1 and plan.sum_path_lengths == 0 and plan.optimal
+    assert brute_force_total_actions(layout) == 1
+    assert_replays(plan)
+
+
+# ---------------------------------------------------------------- errors
+
+
+@pytest.mark.parametrize("planner", ALL_PLANNERS)
+def test_impossible_coverage_is_a_clear_error(planner):
+    with pytest.raises(MapError, match="cannot be reached"):
+        make_map("split", ["..", "##", ".."], 1)
+    unchecked = Map("split", ["..", "##", ".."], [(0, 0)])  # built around the validation
+    with pytest.raises(UavswarmError, match="coverage is impossible"):
+        make_plan(unchecked, planner)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"planner": "astar"}, "unknown planner 'astar'"),
+        ({"objective": "energy"}, "unknown objective 'energy'"),
+        ({"time_limit": 0}, "time_limit must be a positive number"),
+        ({"planner": "greedy", "workers": 2}, "planner 'greedy' has no option 'workers'"),
+        ({"planner": "partition", "iterations": 0}, "iterations must be a positive integer"),
+    ],
+)
+def test_bad_arguments_are_clear_errors(kwargs, message):
+    with pytest.raises(UavswarmError, match=message):
+        make_plan(load_map("5x5"), **kwargs)
+
+
+def test_objectives_are_the_three_documented():
+    assert list(OBJECTIVES) == ["total_actions", "makespan", "sum_of_lengths"]
+
+
+# ---------------------------------------------------------------- plan files
+
+
+def test_plan_files_round_trip_and_load_from_a_tree(tmp_path):
+    plans = {}
+    for k, planner in enumerate(HEURISTICS):
+        directory = tmp_path / "sweep" / str(k)
+        directory.mkdir(parents=True)
+        plans[write_plan(directory, paper_plan("6x6", 2, planner))] = paper_plan("6x6", 2, planner)
+    loaded = load_plans(tmp_path)
+    assert list(loaded) == sorted(plans)
+    for path, plan in plans.items():
+        assert loaded[path] == plan == read_plan(path.parent)
+    (tmp_path / "sweep" / "0" / "plan.json").write_text('{"planner": "greedy"}')
+    with pytest.raises(UavswarmError, match="not a plan file"):
+        read_plan(tmp_path / "sweep" / "0")

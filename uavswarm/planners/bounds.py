@@ -1,0 +1,118 @@
+"""Combinatorial lower bounds on the three objectives, cheap enough for any map.
+
+Each bound is the smallest value for which the UAVs' numbers of moves pass three necessary
+conditions of complete coverage:
+
+* moves: every free cell that is no start must be entered once, and a dead-end corridor (a leaf
+  cell and the chain of corridor cells leading to it) that is not where some walk ends must be
+  walked in and out again, ``len(corridor)`` extra moves; at most one corridor per UAV is spared;
+* colours: the grid is a chessboard and every move changes colour, so a walk of ``l`` moves
+  enters at most ``ceil(l/2)`` cells of the other colour than its start and ``floor(l/2)`` of
+  its own;
+* distance: every cell must be within the moves of some UAV that starts far enough from it.
+
+With lock-step cycles the paper's total of ``z`` actions gives UAV ``i`` exactly
+``ceil((z - i) / n)`` actions, so its bound is the first ``z`` whose action counts pass.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from uavswarm.planners.grid import UNREACHABLE, Grid
+
+
+class Bounds:
+    """The necessary conditions above for one map, precomputed once."""
+
+    def __init__(self, grid: Grid):
+        self.grid = grid
+        starts = set(grid.starts)
+        self.entries = len(grid) - len(starts)
+        self.corridors = sorted(_dead_end_corridors(grid, starts), reverse=True)
+        self.mobile = [bool(grid.neighbours[s]) for s in grid.starts]
+        self.need = [0, 0]  # non-start cells of each colour
+        for cell in range(len(grid)):
+            if cell not in starts:
+                self.need[grid.colour(cell)] += 1
+        # Per cell, per UAV, the moves needed to reach it (walled-in UAVs reach nothing).
+        reach = [
+            grid.distances(s) if mobile else [UNREACHABLE] * len(grid) for s, mobile in zip(grid.starts, self.mobile)
+        ]
+        self.reach = [
+            [d[cell] if d[cell] != UNREACHABLE else None for d in reach]
+            for cell in range(len(grid))
+            if cell not in starts
+        ]
+
+    def extra_moves(self, ends: int) -> int:
+        """Corridor moves that no walk end can spare, with ``ends`` walks ending somewhere."""
+        return sum(self.corridors[ends:])
+
+    def passes(self, moves: Sequence[int]) -> bool:
+        """Whether UAVs with these numbers of moves could possibly cover the map."""
+        moves = [m if mobile else 0 for m, mobile in zip(moves, self.mobile)]
+        if sum(moves) < self.entries + self.extra_moves(len(moves)):
+            return False
+        for colour in (0, 1):
+            room = sum(
+                (m + 1) // 2 if self.grid.colour(s) != colour else m // 2 for m, s in zip(moves, self.grid.starts)
+            )
+            if room < self.need[colour]:
+                return False
+        return all(any(d is not None and d <= m for d, m in zip(cell, moves)) for cell in self.reach)
+
+    def lower_bound(self, objective: str) -> int:
+        """The bound on ``objective``: ``total_actions``, ``makespan`` or ``sum_of_lengths``."""
+        n = self.grid.n_uavs
+        if objective == "total_actions":
+            return self._first(lambda z: [-(-(z - i) // n) for i in range(n)])
+        if objective == "makespan":
+            return self._first(lambda t: [t] * n)
+        if objective == "sum_of_lengths":
+            return self._sum_bound()
+        raise ValueError(f"unknown objective {objective!r}")
+
+    def _first(self, moves_at) -> int:
+        """The smallest value whose moves pass (the conditions only get easier with more moves),
+        at least 1: coverage is checked after an action, so the first one is always taken."""
+        high = 1
+        while not self.passes(moves_at(high)):
+            high *= 2
+        low = 1
+        while low < high:
+            mid = (low + high) // 2
+            if self.passes(moves_at(mid)):
+                high = mid
+            else:
+                low = mid + 1
+        return low
+
+    def _sum_bound(self) -> int:
+        # Free to split the moves, UAVs gain at most one cell of the colour opposite their start
+        # each over half their moves, and the farthest cell needs its distance from some start.
+        mobile = [s for s, m in zip(self.grid.starts, self.mobile) if m]
+        if not self.entries:
+            return 0
+        bound = self.entries + self.extra_moves(len(mobile))
+        for colour in (0, 1):
+            others = sum(self.grid.colour(s) != colour for s in mobile)
+            bound = max(bound, 2 * self.need[colour] - others)
+        farthest = max(min(d for d in cell if d is not None) for cell in self.reach)
+        return max(bound, farthest)
+
+
+def _dead_end_corridors(grid: Grid, starts: set[int]) -> list[int]:
+    """Lengths of the chains from a leaf cell through cells of degree 2 up to a junction, none
+    of their cells a start (a UAV that starts inside one may leave it for good)."""
+    lengths = []
+    for leaf in range(len(grid)):
+        if len(grid.neighbours[leaf]) != 1 or leaf in starts:
+            continue
+        previous, here, length = leaf, grid.neighbours[leaf][0], 1
+        while len(grid.neighbours[here]) == 2 and here not in starts:
+            previous, here = here, next(v for v in grid.neighbours[here] if v != previous)
+            length += 1
+        if len(grid.neighbours[here]) >= 3 or here in starts:
+            lengths.append(length)
+    return lengths

@@ -1,0 +1,127 @@
+"""The free cells of a map as a graph: indices, neighbours, BFS distances and shortest paths.
+
+Planners work on cell indices (free cells in row-major order) rather than ``(row, col)`` pairs,
+which keeps their inner loops on plain lists. Every choice between equals is made in a fixed
+order (neighbours in action order north, east, south, west; cells in row-major order) so that
+the planners are deterministic.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from functools import lru_cache
+
+from uavswarm.errors import MapError
+from uavswarm.maps import Cell, Map
+
+# Row and column offsets of the paper's actions, in action-code order (0 north ... 3 west); the
+# environment's table would bring in torch, which planners do not need.
+MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+UNREACHABLE = -1
+
+
+class Grid:
+    """The free cells of ``layout`` and their 4-neighbourhood.
+
+    Attributes:
+        layout: the map.
+        cells: ``(row, col)`` of each free cell, row-major.
+        index: cell -> index.
+        neighbours: per cell index, the free neighbours in action order.
+        starts: the cell index of each UAV's start.
+        component: per cell, the lowest-indexed UAV whose start is connected to it.
+        distances: ``distances(source)``, the moves from ``source`` to every cell
+            (``UNREACHABLE`` where there is no path), cached.
+
+    Raises:
+        MapError: when a free cell cannot be reached from any start (coverage is impossible).
+    """
+
+    def __init__(self, layout: Map):
+        self.layout = layout
+        self.cells: list[Cell] = [
+            (r, c) for r in range(layout.height) for c in range(layout.width) if layout.is_free(r, c)
+        ]
+        self.index: dict[Cell, int] = {cell: i for i, cell in enumerate(self.cells)}
+        self.neighbours: list[list[int]] = [
+            [self.index[(r + dr, c + dc)] for dr, dc in MOVES if (r + dr, c + dc) in self.index] for r, c in self.cells
+        ]
+        missing = [tuple(s) for s in layout.starts if tuple(s) not in self.index]
+        if missing:
+            raise MapError(f"{layout.name}: start {missing[0]} is not a free cell")
+        self.starts: list[int] = [self.index[tuple(s)] for s in layout.starts]
+        self.distances = lru_cache(maxsize=None)(self._bfs)
+        # component[cell]: the first UAV whose start reaches the cell; UAVs in different
+        # components never meet, so planners treat each component on its own.
+        self.component: list[int] = [UNREACHABLE] * len(self.cells)
+        for uav, s in enumerate(self.starts):
+            if self.component[s] == UNREACHABLE:
+                for cell, d in enumerate(self.distances(s)):
+                    if d != UNREACHABLE:
+                        self.component[cell] = uav
+        lost = [self.cells[i] for i, owner in enumerate(self.component) if owner == UNREACHABLE]
+        if lost:
+            raise MapError(
+                f"{layout.name}: coverage is impossible: {len(lost)} free cell(s) unreachable, e.g. {lost[0]}"
+            )
+
+    def __len__(self) -> int:
+        return len(self.cells)
+
+    @property
+    def n_uavs(self) -> int:
+        return len(self.starts)
+
+    def colour(self, cell: int) -> int:
+        """Chessboard colour (0 or 1): every move changes it, the grid graph being bipartite."""
+        r, c = self.cells[cell]
+        return (r + c) % 2
+
+    def _bfs(self, source: int) -> list[int]:
+        """Moves from ``source`` to every cell (``UNREACHABLE`` where there is no path)."""
+        dist = [UNREACHABLE] * len(self.cells)
+        dist[source] = 0
+        queue = deque([source])
+        while queue:
+            u = queue.popleft()
+            for v in self.neighbours[u]:
+                if dist[v] == UNREACHABLE:
+                    dist[v] = dist[u] + 1
+                    queue.append(v)
+        return dist
+
+    def nearest(self, source: int, wanted: Callable[[int], bool]) -> int | None:
+        """The closest cell (in moves) from ``source`` for which ``wanted(cell)`` holds, the
+        smallest index (row-major) among equals; None when no reachable cell is wanted."""
+        seen = {source}
+        layer = [source]
+        while layer:
+            hits = [cell for cell in layer if wanted(cell)]
+            if hits:
+                return min(hits)
+            following = []
+            for u in layer:
+                for v in self.neighbours[u]:
+                    if v not in seen:
+                        seen.add(v)
+                        following.append(v)
+            layer = following
+        return None
+
+    def path(self, a: int, b: int) -> list[int]:
+        """A shortest path from ``a`` to ``b``, both included; each step the first neighbour in
+        action order that gets closer to ``b``."""
+        to_b = self.distances(b)
+        if to_b[a] == UNREACHABLE:
+            raise ValueError(f"no path from {self.cells[a]} to {self.cells[b]}")
+        path = [a]
+        while path[-1] != b:
+            here = path[-1]
+            path.append(next(v for v in self.neighbours[here] if to_b[v] == to_b[here] - 1))
+        return path
+
+    def action(self, a: int, b: int) -> int:
+        """The action code that moves from cell ``a`` to the adjacent cell ``b``."""
+        (ra, ca), (rb, cb) = self.cells[a], self.cells[b]
+        return MOVES.index((rb - ra, cb - ca))
