@@ -120,6 +120,14 @@ def test_reward_values_are_options():
     assert rewards(step(env, out, [N])).item() == -3.0
 
 
+def test_coverage_reward_charges_every_action_and_pays_each_cell_once():
+    env = CoverageEnv(load_map("5x5").grid, 2, (1,), reward="coverage", step_cost=1.0, coverage_bonus=3.0)
+    out = step(env, env.reset(), [E, E])  # both enter (0,1): only UAV 0 covers it
+    assert rewards(out).tolist()[0] == [2.0, -1.0]
+    out = step(env, out, [N, E])  # invalid, and a new cell
+    assert rewards(out).tolist()[0] == [-1.0, 2.0]
+
+
 def test_two_uavs_entering_the_same_new_cell_both_get_the_new_cell_reward():
     env = CoverageEnv(load_map("5x5").grid, 2, (1,))
     out = step(env, env.reset(), [E, E])

@@ -49,3 +49,20 @@ def test_deterministic_exploration_type_is_greedy():
     ex = PerSeedEGreedy([0], 4, epsilon=1.0, decay=1.0, floor=1.0)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         assert (ex(greedy_td(1, 50))["agents", "action"] == 2).all()
+
+
+def test_masked_random_actions_stay_on_allowed_moves():
+    ex = PerSeedEGreedy([0], 4, epsilon=1.0, decay=1.0, floor=1.0, masked=True)
+    mask = torch.tensor([[[False, True, False, True]] * 3])
+    seen = set()
+    for _ in range(200):
+        td = greedy_td(1, 3)
+        td.set(("agents", "action_mask"), mask)
+        seen |= set(ex(td)["agents", "action"].flatten().tolist())
+    assert seen == {1, 3}
+
+
+def test_set_epsilon():
+    ex = PerSeedEGreedy([0, 1], 4, epsilon=0.5, decay=0.9, floor=0.0)
+    ex.set_epsilon(0.125)
+    assert ex.eps.tolist() == [0.125, 0.125]

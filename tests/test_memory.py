@@ -28,7 +28,7 @@ def stored_tags(mem, uav, seed):
 
 
 def test_fifo_keeps_the_last_60_transitions():
-    mem = SwarmMemories(1, 1, 60, (1, 2, 2))
+    mem = SwarmMemories([0], 1, 60, (1, 2, 2))
     for t in range(100):
         mem.add(0, transitions(1, t), torch.tensor([True]))
     assert stored_tags(mem, 0, 0) == list(range(40, 100))
@@ -37,7 +37,7 @@ def test_fifo_keeps_the_last_60_transitions():
 
 
 def test_each_uavs_memory_gets_only_its_own_transitions():
-    mem = SwarmMemories(2, 3, 60, (1, 2, 2))
+    mem = SwarmMemories([0, 1], 3, 60, (1, 2, 2))
     for cycle in range(5):
         for uav in range(3):
             mem.add(uav, transitions(2, 10 * cycle + uav), torch.tensor([True, True]))
@@ -46,7 +46,7 @@ def test_each_uavs_memory_gets_only_its_own_transitions():
 
 
 def test_collective_memory_gets_every_uavs_transitions_in_order():
-    mem = SwarmMemories(1, 3, 7, (1, 2, 2), collective=True)
+    mem = SwarmMemories([0], 3, 7, (1, 2, 2), collective=True)
     order = []
     for cycle in range(3):
         for uav in range(3):
@@ -58,7 +58,7 @@ def test_collective_memory_gets_every_uavs_transitions_in_order():
 
 
 def test_only_seeds_that_acted_store_and_padding_is_masked():
-    mem = SwarmMemories(3, 1, 60, (1, 2, 2))
+    mem = SwarmMemories([0, 1, 2], 1, 60, (1, 2, 2))
     mem.add(0, transitions(3, 1), torch.tensor([True, False, True]))
     mem.add(0, transitions(3, 2), torch.tensor([True, False, False]))
     assert mem.sizes(0) == [2, 0, 1]
@@ -68,10 +68,29 @@ def test_only_seeds_that_acted_store_and_padding_is_masked():
 
 
 def test_stored_fields_round_trip():
-    mem = SwarmMemories(2, 1, 60, (1, 2, 2))
+    mem = SwarmMemories([0, 1], 1, 60, (1, 2, 2))
     tr = transitions(2, 5)
     tr["next", "terminated"][1] = True
     mem.add(0, tr, torch.tensor([True, True]))
     data, _ = mem.batch(0)
     for key in ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "terminated")]:
         assert torch.equal(data[key][:, 0], tr[key]), key
+
+
+def test_sampling_draws_from_each_seeds_own_stream_and_keeps_masks():
+    def filled(seeds):
+        mem = SwarmMemories(seeds, 1, 100, (1, 2, 2), n_actions=4)
+        for t in range(30):
+            tr = transitions(len(seeds), t)
+            tr.set("action_mask", torch.tensor([[True, False, True, t % 2 == 0]] * len(seeds)))
+            tr.set(("next", "action_mask"), torch.ones(len(seeds), 4, dtype=torch.bool))
+            mem.add(0, tr, torch.ones(len(seeds), dtype=torch.bool))
+        return mem
+
+    alone, batched = filled([7]), filled([3, 7])
+    a, b = alone.sample(0, 16), batched.sample(0, 16)
+    assert a.batch_size == (1, 16) and b.batch_size == (2, 16)
+    assert torch.equal(a["action"][0], b["action"][1])
+    tags = (a["next", "reward"][0, :, 0]).round().int()
+    assert torch.equal(a["action_mask"][0, :, 3], tags % 2 == 0)
+    assert a["next", "action_mask"].all()

@@ -80,12 +80,43 @@ class ModelConfig:
 
 
 @dataclass(frozen=True)
+class DQNConfig:
+    """The DQN system (``conf/model/dqn.yaml``): textbook targets, a target network, masking."""
+
+    name: str = "dqn"
+    kind: str = "dqn"
+    hidden: list[int] = field(default_factory=lambda: [256, 256])
+    hidden_activation: str = "relu"
+    lr: float = 5e-4
+    gamma: float = 0.98
+    double: bool = True
+    loss: str = "smooth_l1"
+    tau: float = 0.01
+    buffer_size: int = 50_000
+    batch_size: int = 128
+    learning_starts: int = 500
+    updates_per_cycle: int = 1
+    grad_clip: float = 10.0
+    frames: int = 20_000
+    epsilon_start: float = 1.0
+    epsilon_end: float = 0.02
+    epsilon_fraction: float = 0.5
+    masked: bool = True
+    own_position_plane: bool = True
+    reward: str = "coverage"
+    step_cost: float = 1.0
+    coverage_bonus: float = 1.0
+    eval_every: int = 250
+    rewards: Rewards = field(default_factory=Rewards)
+
+
+@dataclass(frozen=True)
 class TrainConfig:
     """A whole training run: map, swarm, system, budget."""
 
     layout: Map
     mode: str
-    model: ModelConfig
+    model: ModelConfig | DQNConfig
     fidelity: Fidelity
     seeds: list[int]
     episodes: int
@@ -147,16 +178,52 @@ def _check_range(value: float, name: str, low: float, high: float, low_open: boo
         raise UavswarmError(f"{name} must be in {bracket}{low}, {high}], got {value}")
 
 
-def model_config_from_dict(values: dict) -> ModelConfig:
-    """Validate the ``model`` config group."""
+def dqn_config_from_dict(values: dict) -> DQNConfig:
+    """Validate a ``model`` of kind ``dqn``."""
     values = dict(values)
     rewards = _build(Rewards, values.pop("rewards", {}), "model.rewards")
-    exploration = _build(Exploration, values.pop("exploration", {}), "model.exploration")
-    hidden = values.pop("hidden", [1013])
+    hidden = _hidden(values.pop("hidden", [256, 256]))
+    for flag in ("double", "masked", "own_position_plane"):
+        if flag in values and not isinstance(values[flag], bool):
+            raise UavswarmError(f"model.{flag} must be true or false, got {values[flag]!r}")
+    model = _build(DQNConfig, values, "model")
+    model = DQNConfig(**{**model.__dict__, "hidden": hidden, "rewards": rewards})
+    if model.loss not in ("smooth_l1", "l2"):
+        raise UavswarmError(f"model.loss must be smooth_l1 or l2, got {model.loss!r}")
+    if model.reward not in ("coverage", "paper"):
+        raise UavswarmError(f"model.reward must be coverage or paper, got {model.reward!r}")
+    if model.hidden_activation not in ("relu", "linear", "tanh"):
+        raise UavswarmError(f"model.hidden_activation must be relu, linear or tanh, got {model.hidden_activation!r}")
+    _check_range(model.lr, "model.lr", 0.0, 10.0, low_open=True)
+    _check_range(model.gamma, "model.gamma", 0.0, 1.0)
+    _check_range(model.tau, "model.tau", 0.0, 1.0, low_open=True)
+    for key in ("buffer_size", "batch_size", "updates_per_cycle", "frames", "eval_every"):
+        _integer(getattr(model, key), f"model.{key}", 1)
+    _integer(model.learning_starts, "model.learning_starts", 0)
+    for key in ("epsilon_start", "epsilon_end", "epsilon_fraction"):
+        _check_range(getattr(model, key), f"model.{key}", 0.0, 1.0)
+    return model
+
+
+def _hidden(hidden) -> list[int]:
     if isinstance(hidden, int):
         hidden = [hidden]
     if not isinstance(hidden, list) or not hidden or not all(isinstance(h, int) and h > 0 for h in hidden):
         raise UavswarmError(f"model.hidden must be a positive integer or a list of them, got {hidden!r}")
+    return hidden
+
+
+def model_config_from_dict(values: dict) -> ModelConfig | DQNConfig:
+    """Validate the ``model`` config group (``kind: paper`` or ``kind: dqn``)."""
+    values = dict(values)
+    kind = values.pop("kind", "paper")
+    if kind == "dqn":
+        return dqn_config_from_dict(values)
+    if kind != "paper":
+        raise UavswarmError(f"model.kind must be paper or dqn, got {kind!r}")
+    rewards = _build(Rewards, values.pop("rewards", {}), "model.rewards")
+    exploration = _build(Exploration, values.pop("exploration", {}), "model.exploration")
+    hidden = _hidden(values.pop("hidden", [1013]))
     model = _build(ModelConfig, values, "model")
     model = ModelConfig(**{**model.__dict__, "hidden": hidden, "rewards": rewards, "exploration": exploration})
     if model.hidden_activation not in ("relu", "linear", "tanh"):
@@ -217,11 +284,17 @@ def train_config_from_dict(cfg: dict) -> TrainConfig:
         raise UavswarmError(f"unknown device {device!r}") from None
     if dev.type == "cuda" and not torch.cuda.is_available():
         raise UavswarmError(f"device {device!r} requested but no CUDA GPU is available")
+    model = model_config_from_dict(cfg.get("model") or {})
+    fidelity = fidelity_from_dict(cfg.get("fidelity") or {})
+    if isinstance(model, DQNConfig) and fidelity != Fidelity():
+        raise UavswarmError(
+            "the fidelity switches describe the authors' learner; model=dqn is textbook by construction"
+        )
     return TrainConfig(
         layout=layout,
         mode=mode,
-        model=model_config_from_dict(cfg.get("model") or {}),
-        fidelity=fidelity_from_dict(cfg.get("fidelity") or {}),
+        model=model,
+        fidelity=fidelity,
         seeds=seeds,
         episodes=_integer(cfg.get("episodes"), "episodes", 1),
         max_cycles=_integer(cfg.get("max_cycles"), "max_cycles", 1),

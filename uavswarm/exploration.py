@@ -20,12 +20,14 @@ from uavswarm.nets import derive_seed
 class PerSeedEGreedy(EGreedyModule):
     """Replace each UAV's greedy action, with probability epsilon of its seed, by a uniform one.
 
-    Random actions are uniform over all ``n_actions`` (invalid ones included, as in the paper).
+    Random actions are uniform over all ``n_actions`` (invalid ones included, as in the paper),
+    or with ``masked=True`` uniform over the moves that ``("agents", "action_mask")`` allows.
 
     Args:
         seeds: the run seeds, one per batch row.
         n_actions: size of the action set.
         epsilon, decay, floor: initial epsilon, per-episode factor, lower bound.
+        masked: draw random actions among the valid moves only.
         action_key: where the greedy action is read and the final action written.
     """
 
@@ -36,9 +38,14 @@ class PerSeedEGreedy(EGreedyModule):
         epsilon: float,
         decay: float,
         floor: float,
+        masked: bool = False,
         action_key=("agents", "action"),
     ):
-        super().__init__(spec=None, eps_init=float(epsilon), eps_end=0.0, action_key=action_key)
+        mask_key = ("agents", "action_mask") if masked else None
+        super().__init__(
+            spec=None, eps_init=float(epsilon), eps_end=0.0, action_key=action_key, action_mask_key=mask_key
+        )
+        self.masked = masked
         self.n_actions = n_actions
         self.decay, self.floor = float(decay), float(floor)
         self.register_buffer("eps", torch.full((len(seeds),), float(epsilon), dtype=torch.float64))  # [S]
@@ -49,16 +56,23 @@ class PerSeedEGreedy(EGreedyModule):
         decayed = torch.clamp(self.eps * self.decay, min=self.floor)
         self.eps.copy_(torch.where(rows.to(self.eps.device), decayed, self.eps))
 
+    def set_epsilon(self, value: float) -> None:
+        """Set every seed's epsilon (schedules driven by the training loop)."""
+        self.eps.fill_(value)
+
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if exploration_type() not in (ExplorationType.RANDOM, None):
             return tensordict
         action = tensordict.get(self.action_key)  # [S, n]
-        n = action.shape[1]
-        # Two draws per seed and step whatever the batch: a seed's stream is its own.
-        draws = [
-            (torch.rand(n, generator=g), torch.randint(self.n_actions, (n,), generator=g)) for g in self.generators
-        ]
-        explore = torch.stack([d[0] for d in draws]).to(action.device) < self.eps[:, None]
-        random_action = torch.stack([d[1] for d in draws]).to(action.device)
-        tensordict.set(self.action_key, torch.where(explore, random_action, action))
+        n, A = action.shape[1], self.n_actions
+        # The same draws per seed and step whatever the batch: a seed's stream is its own.
+        explore = torch.stack([torch.rand(n, generator=g) for g in self.generators]).to(action.device)
+        if self.masked:
+            scores = torch.stack([torch.rand(n, A, generator=g) for g in self.generators]).to(action.device)
+            mask = tensordict.get(self.action_mask_key)
+            random_action = scores.masked_fill(~mask, -1.0).argmax(-1)  # uniform over the allowed moves
+        else:
+            random_action = torch.stack([torch.randint(A, (n,), generator=g) for g in self.generators])
+            random_action = random_action.to(action.device)
+        tensordict.set(self.action_key, torch.where(explore < self.eps[:, None], random_action, action))
         return tensordict

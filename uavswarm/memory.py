@@ -16,35 +16,58 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyTensorStorage, ReplayBuffer, RoundRobinWriter
 
+from uavswarm.nets import derive_seed
 
-def make_fifo(capacity: int, device: str | torch.device = "cpu") -> ReplayBuffer:
-    """A FIFO memory of ``capacity`` transitions."""
-    return ReplayBuffer(storage=LazyTensorStorage(capacity, device=device), writer=RoundRobinWriter())
+
+def make_fifo(
+    capacity: int, device: str | torch.device = "cpu", generator: torch.Generator | None = None
+) -> ReplayBuffer:
+    """A FIFO memory of ``capacity`` transitions (``generator`` drives its sampling)."""
+    return ReplayBuffer(
+        storage=LazyTensorStorage(capacity, device=device), writer=RoundRobinWriter(), generator=generator
+    )
 
 
 class SwarmMemories:
     """FIFO memories for ``n_seeds`` runs of ``n_uavs`` UAVs.
 
-    A transition is stored as one flat float row ``[obs | next obs | action | reward | terminal]``:
-    a plain-tensor storage writes in microseconds, a nested TensorDict in a millisecond, and the
-    memory is written after every single UAV action.
+    A transition is stored as one flat float row ``[obs | next obs | action | reward | terminal
+    (| action mask | next action mask)]``: a plain-tensor storage writes in microseconds, a nested
+    TensorDict in a millisecond, and the memory is written after every single UAV action.
 
     Args:
-        n_seeds: batch rows (runs).
+        seeds: the run seeds (each memory samples from its own stream).
         n_uavs: UAVs per run.
         capacity: transitions kept per memory.
         obs_shape: shape of one observation (``(C, H, W)``).
         collective: one memory per seed for all UAVs instead of one per UAV.
+        n_actions: with a value, the action masks of both states are stored too.
     """
 
-    def __init__(self, n_seeds: int, n_uavs: int, capacity: int, obs_shape, collective: bool = False, device="cpu"):
-        self.n_seeds, self.n_uavs, self.capacity = n_seeds, n_uavs, capacity
+    def __init__(
+        self,
+        seeds: list[int],
+        n_uavs: int,
+        capacity: int,
+        obs_shape,
+        collective: bool = False,
+        device="cpu",
+        n_actions: int | None = None,
+    ):
+        self.n_seeds, self.n_uavs, self.capacity = len(seeds), n_uavs, capacity
         self.obs_shape = torch.Size(obs_shape)
         self.obs_size = self.obs_shape.numel()
         self.collective = collective
         self.device = device
+        self.n_actions = n_actions
         n_memories = 1 if collective else n_uavs
-        self.buffers = [[make_fifo(capacity, device) for _ in range(n_memories)] for _ in range(n_seeds)]
+        self.buffers = [
+            [
+                make_fifo(capacity, device, torch.Generator().manual_seed(derive_seed(s, 3, m)))
+                for m in range(n_memories)
+            ]
+            for s in seeds
+        ]
 
     def memory_of(self, uav: int) -> int:
         """Index of the memory that receives (and trains on) ``uav``'s transitions."""
@@ -56,16 +79,16 @@ class SwarmMemories:
         ``transitions`` holds ``observation``, ``action`` and ``("next", "observation" |
         "reward" | "terminated")``.
         """
-        flat = torch.cat(
-            [
-                transitions["observation"].flatten(1),
-                transitions["next", "observation"].flatten(1),
-                transitions["action"].float()[:, None],
-                transitions["next", "reward"].reshape(-1, 1),
-                transitions["next", "terminated"].float().reshape(-1, 1),
-            ],
-            dim=1,
-        )  # [S, 2 * obs + 3]
+        parts = [
+            transitions["observation"].flatten(1),
+            transitions["next", "observation"].flatten(1),
+            transitions["action"].float()[:, None],
+            transitions["next", "reward"].reshape(-1, 1),
+            transitions["next", "terminated"].float().reshape(-1, 1),
+        ]
+        if self.n_actions:
+            parts += [transitions["action_mask"].float(), transitions["next", "action_mask"].float()]
+        flat = torch.cat(parts, dim=1)  # [S, width]
         m = self.memory_of(uav)
         for s in rows.nonzero().flatten().tolist():
             self.buffers[s][m].add(flat[s])
@@ -73,6 +96,10 @@ class SwarmMemories:
     def sizes(self, uav: int) -> list[int]:
         m = self.memory_of(uav)
         return [len(self.buffers[s][m]) for s in range(self.n_seeds)]
+
+    @property
+    def width(self) -> int:
+        return 2 * self.obs_size + 3 + (2 * self.n_actions if self.n_actions else 0)
 
     def batch(self, uav: int) -> tuple[TensorDict, torch.Tensor]:
         """The whole memory that trains after ``uav``'s action, for every seed.
@@ -82,8 +109,7 @@ class SwarmMemories:
         order of the entries does not matter.
         """
         m = self.memory_of(uav)
-        width = 2 * self.obs_size + 3
-        rows = torch.zeros(self.n_seeds, self.capacity, width, device=self.device)
+        rows = torch.zeros(self.n_seeds, self.capacity, self.width, device=self.device)
         mask = torch.zeros(self.n_seeds, self.capacity, dtype=torch.bool, device=self.device)
         for s in range(self.n_seeds):
             buf = self.buffers[s][m]
@@ -91,7 +117,16 @@ class SwarmMemories:
             if count:
                 rows[s, :count] = buf[:]
                 mask[s, :count] = True
-        S, K, n = self.n_seeds, self.capacity, self.obs_size
+        return self._unflatten(rows), mask
+
+    def sample(self, uav: int, batch_size: int) -> TensorDict:
+        """``batch_size`` transitions drawn uniformly (with replacement) from each seed's memory ``[S, B]``."""
+        m = self.memory_of(uav)
+        rows = torch.stack([self.buffers[s][m].sample(batch_size) for s in range(self.n_seeds)])
+        return self._unflatten(rows)
+
+    def _unflatten(self, rows: torch.Tensor) -> TensorDict:
+        S, K, n = rows.shape[0], rows.shape[1], self.obs_size
         terminal = rows[..., 2 * n + 2 : 2 * n + 3].bool()
         data = TensorDict(
             {
@@ -106,4 +141,8 @@ class SwarmMemories:
             },
             batch_size=(S, K),
         )
-        return data, mask
+        if self.n_actions:
+            A, start = self.n_actions, 2 * n + 3
+            data.set("action_mask", rows[..., start : start + A].bool())
+            data.set(("next", "action_mask"), rows[..., start + A : start + 2 * A].bool())
+        return data

@@ -14,7 +14,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from uavswarm.cli import guard
-from uavswarm.config import train_config_from_dict
+from uavswarm.config import DQNConfig, train_config_from_dict
 from uavswarm.errors import UavswarmError, exit_on_user_error
 from uavswarm.results import RESULTS_FILE, read_results
 
@@ -32,8 +32,11 @@ def main(cfg: DictConfig) -> float | None:
         # a finished job of an interrupted sweep, or a run directory reused by hand: keep it
         print(f"skipping: {out_dir / RESULTS_FILE} exists")
         return read_results(out_dir)["summary"]["best_total_actions"]["mean"]
-    from uavswarm.training import train  # torch and torchrl load only for a valid config
-
+    # torch and torchrl load only for a valid config
+    if isinstance(config.model, DQNConfig):
+        from uavswarm.dqn import train_dqn as train
+    else:
+        from uavswarm.training import train
     results = train(config, out_dir)
     print(summary_text(results, out_dir))
     return results["summary"]["best_total_actions"]["mean"]

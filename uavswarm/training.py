@@ -25,7 +25,7 @@ from torchrl.modules import QValueActor
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
-from uavswarm.config import TrainConfig
+from uavswarm.config import DQNConfig, TrainConfig
 from uavswarm.env import CoverageEnv
 from uavswarm.exploration import PerSeedEGreedy
 from uavswarm.learner import PaperLearner
@@ -39,35 +39,46 @@ N_ACTIONS = 4
 
 # ---------------------------------------------------------------------------- the parts
 def make_env(cfg: TrainConfig, per_uav_steps: bool) -> CoverageEnv:
-    """The environment with the fidelity switches that shape observations (4, 5, 7, 9)."""
-    fid, rewards = cfg.fidelity, cfg.model.rewards
+    """The environment: the paper's rewards and the fidelity switches that shape observations
+    (4, 5, 7, 9) for the paper's learners; the DQN's own reward and observation options."""
+    model, fid = cfg.model, cfg.fidelity
+    if isinstance(model, DQNConfig):
+        options = dict(own_position_plane=model.own_position_plane, mark_obstacles=False, position_trail=False,
+                       reward=model.reward, step_cost=model.step_cost, coverage_bonus=model.coverage_bonus)  # fmt: skip
+    else:
+        options = dict(
+            own_position_plane=fid.uav_identity == "own_plane",
+            mark_obstacles=fid.obstacle_marking == "after_first_cycle",
+            position_trail=fid.positions_plane == "trail",
+            solo_observation=fid.next_state == "own_move",
+        )
     return CoverageEnv(
         cfg.layout.grid,
         cfg.n_uavs,
         (len(cfg.seeds),),
         starts=cfg.layout.starts,
         max_cycles=cfg.max_cycles,
-        own_position_plane=fid.uav_identity == "own_plane",
-        mark_obstacles=fid.obstacle_marking == "after_first_cycle",
-        position_trail=fid.positions_plane == "trail",
-        solo_observation=fid.next_state == "own_move",
         per_uav_steps=per_uav_steps,
-        new_cell_reward=rewards.new_cell,
-        revisit_reward=rewards.revisit,
-        invalid_reward=rewards.invalid,
+        new_cell_reward=model.rewards.new_cell,
+        revisit_reward=model.rewards.revisit,
+        invalid_reward=model.rewards.invalid,
         device=cfg.device,
+        **options,
     )
 
 
 def make_networks(cfg: TrainConfig, in_features: int) -> SwarmQNetwork:
     """One network per UAV (local) or one shared (global), each with weights per seed."""
     sizes = [in_features, *cfg.model.hidden, N_ACTIONS]
-    mlp = SeedBatchedMLP(cfg.seeds, sizes, cfg.model.hidden_activation, cfg.fidelity.output, cfg.n_nets)
+    output = "linear" if isinstance(cfg.model, DQNConfig) else cfg.fidelity.output
+    mlp = SeedBatchedMLP(cfg.seeds, sizes, cfg.model.hidden_activation, output, cfg.n_nets)
     return SwarmQNetwork(mlp, cfg.n_uavs).to(cfg.device)
 
 
 def make_policy(cfg: TrainConfig, qnet: SwarmQNetwork, env: CoverageEnv):
     """Greedy ``QValueActor`` over the swarm's networks, then per-seed epsilon-greedy."""
+    dqn = isinstance(cfg.model, DQNConfig)
+    masked = dqn and cfg.model.masked
     actor = QValueActor(
         qnet,
         in_keys=[("agents", "observation")],
@@ -76,16 +87,20 @@ def make_policy(cfg: TrainConfig, qnet: SwarmQNetwork, env: CoverageEnv):
         action_key=("agents", "action"),
         action_value_key=("agents", "action_value"),
         chosen_action_value_key=("agents", "chosen_action_value"),
+        action_mask_key=("agents", "action_mask") if masked else None,
     )
-    ex = cfg.model.exploration
-    explorer = PerSeedEGreedy(cfg.seeds, N_ACTIONS, ex.epsilon, ex.decay, ex.floor).to(cfg.device)
-    return TensorDictSequential(actor, explorer), explorer
+    if dqn:  # epsilon follows the loop's linear schedule
+        explorer = PerSeedEGreedy(cfg.seeds, N_ACTIONS, cfg.model.epsilon_start, 1.0, 0.0, masked=masked)
+    else:
+        ex = cfg.model.exploration
+        explorer = PerSeedEGreedy(cfg.seeds, N_ACTIONS, ex.epsilon, ex.decay, ex.floor)
+    return TensorDictSequential(actor, explorer.to(cfg.device)), explorer
 
 
 def make_memories(cfg: TrainConfig, env: CoverageEnv) -> SwarmMemories:
     collective = cfg.mode == "global" and cfg.fidelity.global_memory == "collective"
     obs_shape = env.full_observation_spec["agents", "observation"].shape[2:]
-    return SwarmMemories(len(cfg.seeds), cfg.n_uavs, cfg.model.memory_size, obs_shape, collective, cfg.device)
+    return SwarmMemories(cfg.seeds, cfg.n_uavs, cfg.model.memory_size, obs_shape, collective, cfg.device)
 
 
 def make_loggers(cfg: TrainConfig, out_dir: Path) -> list:

@@ -1,5 +1,6 @@
 # The contrast system of Puente et al. 2022 (PAPER.md); keys as in proposed.yaml.
 name: puente2022
+kind: paper               # paper: the authors' learner (uavswarm/learner.py); dqn: conf/model/dqn.yaml
 hidden: [167]
 hidden_activation: linear
 optimizer: rmsprop
