@@ -4,13 +4,14 @@ a covering greedy policy on a small map."""
 import pytest
 import torch
 
-from conftest import make_config
 from uavswarm.config import DQNConfig
 from uavswarm.dqn import DQNLearner, clip_per_row, epsilon_at, train_dqn
 from uavswarm.errors import UavswarmError
 from uavswarm.memory import SwarmMemories
 from uavswarm.nets import SeedBatchedMLP
 from uavswarm.replay import replay
+
+from conftest import make_config
 
 
 def test_epsilon_anneals_linearly_then_stays():
