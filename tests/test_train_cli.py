@@ -26,6 +26,7 @@ def test_tiny_run_writes_every_artifact(tmp_path):
     results = json.loads((out / "results.json").read_text())
     assert [r["seed"] for r in results["runs"]] == [0, 1]
     assert results["config"]["mode"] == "local" and results["config"]["fidelity"]["td_target"] == "argmax_index"
+    assert json.loads((out / "timing.json").read_text())["train_seconds"] > 0
     for name in ["networks.pt", "paths.png", "tensorboard/seed_0", "tensorboard/seed_1"]:
         assert (out / name).exists(), name
     events = list((out / "tensorboard" / "seed_0").rglob("events.out.tfevents*"))

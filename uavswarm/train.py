@@ -7,6 +7,8 @@ output directory under ``outputs/``.
 
 from __future__ import annotations
 
+import json
+import time
 from pathlib import Path
 
 import hydra
@@ -37,8 +39,13 @@ def main(cfg: DictConfig) -> float | None:
         from uavswarm.dqn import train_dqn as train
     else:
         from uavswarm.training import train
+    started = time.perf_counter()
     results = train(config, out_dir)
+    # wall-clock time stays out of results.json, which the same command reproduces exactly
+    seconds = time.perf_counter() - started
+    (out_dir / "timing.json").write_text(json.dumps({"train_seconds": seconds, "seeds": len(config.seeds)}))
     print(summary_text(results, out_dir))
+    print(f"training took {seconds:.1f} s")
     return results["summary"]["best_total_actions"]["mean"]
 
 
