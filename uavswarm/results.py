@@ -56,13 +56,17 @@ def make_results(config: dict, layout: dict, runs: list[dict]) -> dict:
     return {"config": config, "map": layout, "runs": runs, "summary": summarise(runs)}
 
 
-def write_results(directory: str | Path, results: dict) -> Path:
-    """Write ``results.json`` atomically (a crash never leaves half a file)."""
-    path = Path(directory) / RESULTS_FILE
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(results, indent=1))
+def write_json_atomic(path: Path, data: dict) -> Path:
+    """Write ``data`` as JSON to ``path`` atomically (a crash never leaves half a file)."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
     os.replace(tmp, path)
     return path
+
+
+def write_results(directory: str | Path, results: dict) -> Path:
+    """Write ``results.json`` atomically."""
+    return write_json_atomic(Path(directory) / RESULTS_FILE, results)
 
 
 def read_results(path: str | Path) -> dict:

@@ -14,12 +14,12 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 from uavswarm.errors import UavswarmError
 from uavswarm.maps import make_map
 from uavswarm.planners.core import Plan
+from uavswarm.results import write_json_atomic
 
 PLAN_FILE = "plan.json"
 FIGURES = ("total_actions", "cycles", "sum_path_lengths", "invalid_actions", "covered", "optimal", "bound", "seconds")
@@ -54,11 +54,7 @@ def plan_from_dict(data: dict, source: str = "plan") -> Plan:
 
 def write_plan(directory: str | Path, plan: Plan) -> Path:
     """Write ``directory/plan.json`` atomically (a crash never leaves half a file)."""
-    path = Path(directory) / PLAN_FILE
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(plan_to_dict(plan), indent=1))
-    os.replace(tmp, path)
-    return path
+    return write_json_atomic(Path(directory) / PLAN_FILE, plan_to_dict(plan))
 
 
 def read_plan(path: str | Path) -> Plan:
