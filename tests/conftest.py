@@ -7,7 +7,10 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from uavswarm.cli import register_resolvers
 from uavswarm.config import TrainConfig, train_config_from_dict
+
+register_resolvers()
 
 CONF = Path(__file__).resolve().parent.parent / "conf"
 
@@ -15,7 +18,9 @@ CONF = Path(__file__).resolve().parent.parent / "conf"
 def compose_dict(overrides: list[str], config_name: str = "config") -> dict:
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose(config_name=config_name, overrides=overrides)
-    return OmegaConf.to_container(cfg, resolve=False)
+    values = OmegaConf.to_container(cfg, resolve=False)
+    values.pop("hydra", None)  # needs Hydra's runtime to resolve
+    return OmegaConf.to_container(OmegaConf.create(values), resolve=True)
 
 
 def make_config(*overrides: str) -> TrainConfig:

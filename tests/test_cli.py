@@ -21,3 +21,12 @@ def test_unknown_choice_exits_2_with_one_line(capsys, arg):
     assert info.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: unknown")
+
+
+def test_a_map_file_names_its_runs_after_the_file(tmp_path):
+    from conftest import make_config
+
+    field = tmp_path / "my_field.txt"
+    field.write_text("...\n.#.\n...\n")
+    cfg = make_config("map=file", f"map.path={field}", "uavs=1")
+    assert cfg.layout.name == "my_field" and cfg.layout.free_cells == 8

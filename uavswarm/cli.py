@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
 from uavswarm.errors import UavswarmError, exit_on_user_error
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
@@ -33,6 +35,12 @@ def check_group_choices(argv: list[str], groups: list[str]) -> None:
                 exit_on_user_error(UavswarmError(f"unknown {key} {choice!r}: choose one of {options}"))
 
 
+def register_resolvers() -> None:
+    """``${stem:PATH}``: a file's name without its suffix (map files name their runs)."""
+    OmegaConf.register_new_resolver("stem", lambda path: Path(str(path)).stem, replace=True)
+
+
 def guard(argv: list[str] | None = None, groups: list[str] | None = None) -> None:
     """Run the checks every entry point makes before handing over to Hydra."""
+    register_resolvers()
     check_group_choices(list(sys.argv[1:] if argv is None else argv), groups or [])

@@ -194,6 +194,8 @@ def load_map(name_or_path: str | Path, n_uavs: int = 1, starts: Sequence[Sequenc
 
 def map_from_config(name: str | None, path: str | None, grid: Sequence[str] | None, n_uavs: int, starts) -> Map:
     """Build a map from the ``map`` config group: an inline grid, or a file when ``path`` is set."""
+    if path == "???":  # Hydra's mark of a missing mandatory value
+        raise MapError("map=file needs the file: map.path=FILE")
     if path:
         rows = read_map_file(path)
         return make_map(name or Path(path).stem, rows, n_uavs, starts)
