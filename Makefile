@@ -7,7 +7,11 @@ STAMP  := $(VENV)/.installed
 export RL_WARNINGS := 0
 export PYTHONWARNINGS := ignore::DeprecationWarning
 
-.PHONY: install test test-slow train plan plan-paper tb bench lint format clean
+PAPER_DIR ?= outputs/paper
+QUICK_DIR ?= outputs/paper-quick
+LAUNCHER  ?= hydra/launcher=joblib
+
+.PHONY: install test test-slow train plan plan-paper paper paper-quick report tb bench lint format clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -33,6 +37,17 @@ plan: $(STAMP)  ## every planner on one case, e.g. make plan ARGS="map=9x9 uavs=
 
 plan-paper: $(STAMP)  ## every planner on the paper's 15 cases (outputs/plan-multirun/...)
 	$(PY) -m uavswarm.plan -m planner=optimal,greedy,partition,boustrophedon map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 $(ARGS)
+
+paper: $(STAMP)  ## the paper's grid: 50 jobs x 5 seeds through joblib (one job per core), then the report
+	$(PY) -m uavswarm.train -m +sweep=paper $(LAUNCHER) hydra.sweep.dir=$(PAPER_DIR) $(ARGS)
+	$(PY) -m uavswarm.report $(PAPER_DIR)
+
+paper-quick: $(STAMP)  ## the same grid on a small budget (about 5 min on 2 cores), then the report
+	$(PY) -m uavswarm.train -m +sweep=paper_quick $(LAUNCHER) hydra.sweep.dir=$(QUICK_DIR) $(ARGS)
+	$(PY) -m uavswarm.report $(QUICK_DIR)
+
+report: $(STAMP)  ## table, statistics and figures of a sweep: make report DIR=outputs/paper-quick
+	$(PY) -m uavswarm.report $(or $(DIR),$(PAPER_DIR))
 
 tb: $(STAMP)  ## TensorBoard on outputs/
 	$(VENV)/bin/tensorboard --logdir outputs

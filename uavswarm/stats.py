@@ -1,0 +1,114 @@
+"""The paper's statistics, made safe for small and degenerate samples.
+
+Puente-Castro et al. test each distribution of best total actions for normality (Shapiro-Wilk),
+compare the distributions of one map and swarm size with Kruskal-Wallis, then compare pairs with
+Tukey's HSD, all at alpha = 0.1. Five seeds per distribution make degenerate samples common (a
+seed that never covered the map drops out; every seed can land on the same count), and scipy
+answers those with warnings, NaN or exceptions. Each function here returns a :class:`TestResult`
+instead: the statistic and p-value, or ``None`` for both with a one-line ``note`` saying why the
+test does not apply.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from itertools import combinations
+
+from scipy import stats as sps
+
+ALPHA = 0.1  # the paper's significance level
+
+Values = Sequence[float]
+
+
+@dataclass(frozen=True)
+class TestResult:
+    """One test's outcome; ``statistic`` and ``p_value`` are None when ``note`` says n/a."""
+
+    statistic: float | None
+    p_value: float | None
+    note: str = ""
+
+    @property
+    def applicable(self) -> bool:
+        return self.p_value is not None
+
+    def significant(self, alpha: float = ALPHA) -> bool | None:
+        """``p < alpha``, or None where the test did not apply."""
+        return None if self.p_value is None else self.p_value < alpha
+
+
+def _na(note: str) -> TestResult:
+    return TestResult(None, None, f"n/a: {note}")
+
+
+def _all_equal(values: Values) -> bool:
+    return len(set(values)) <= 1
+
+
+def _finite(result: TestResult, what: str) -> TestResult:
+    # scipy can still return NaN on inputs the checks above let through; never report a NaN
+    if any(v is None or not math.isfinite(v) for v in (result.statistic, result.p_value)):
+        return _na(f"{what} is undefined for these values")
+    return result
+
+
+def shapiro_wilk(values: Values) -> TestResult:
+    """Shapiro-Wilk normality test of one distribution (n >= 3, not all equal)."""
+    values = [float(v) for v in values]
+    if len(values) < 3:
+        return _na(f"needs at least 3 values, got {len(values)}")
+    if _all_equal(values):
+        return _na("all values are equal")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the small-sample accuracy warning; n is reported beside it
+        res = sps.shapiro(values)
+    return _finite(TestResult(float(res.statistic), float(res.pvalue)), "the W statistic")
+
+
+def kruskal_wallis(groups: Mapping[str, Values]) -> TestResult:
+    """Kruskal-Wallis H test across the non-empty groups (at least 2, not all values equal)."""
+    samples = {name: [float(v) for v in vals] for name, vals in groups.items() if len(vals) > 0}
+    if len(samples) < 2:
+        return _na(f"needs at least 2 non-empty groups, got {len(samples)}")
+    if _all_equal([v for vals in samples.values() for v in vals]):
+        return _na("all values are equal")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = sps.kruskal(*samples.values())
+    return _finite(TestResult(float(res.statistic), float(res.pvalue)), "the H statistic")
+
+
+def tukey_hsd(groups: Mapping[str, Values]) -> dict[tuple[str, str], TestResult]:
+    """Tukey's HSD for every pair of groups, in the order of ``groups``.
+
+    The statistic of pair ``(a, b)`` is ``mean(a) - mean(b)``. Groups with fewer than 2 values
+    have no variance estimate and take no part; their pairs are n/a, as are all pairs when fewer
+    than 2 groups remain or when every remaining group is constant (zero pooled variance).
+    """
+    names = list(groups)
+    usable = {n: [float(v) for v in groups[n]] for n in names if len(groups[n]) >= 2}
+    out: dict[tuple[str, str], TestResult] = {}
+    pooled_zero = bool(usable) and all(_all_equal(v) for v in usable.values())
+    result = None
+    if len(usable) >= 2 and not pooled_zero:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = sps.tukey_hsd(*usable.values())
+    order = list(usable)
+    for a, b in combinations(names, 2):
+        if a not in usable or b not in usable:
+            small = [n for n in (a, b) if n not in usable]
+            out[(a, b)] = _na(f"fewer than 2 values in {' and '.join(small)}")
+        elif result is None:
+            why = "every group's values are constant" if pooled_zero else "needs at least 2 groups"
+            out[(a, b)] = _na(why)
+        else:
+            i, j = order.index(a), order.index(b)
+            out[(a, b)] = _finite(
+                TestResult(float(result.statistic[i, j]), float(result.pvalue[i, j])), "Tukey's statistic"
+            )
+    return out
