@@ -105,65 +105,46 @@ def planners_section(rows: Sequence[Row], yardsticks: dict[tuple[str, int], Yard
     return _md_table(header, body)
 
 
+SIGNIFICANT = {True: "yes", False: "no", "": "n/a"}
+
+
+def _stat_row(r: dict, group: str, n: str, digits: int) -> list[str]:
+    """One test's table row: map, UAVs, what was tested, sizes, statistic, p, verdict, note."""
+    return [
+        r["map"],
+        str(r["uavs"]),
+        group,
+        n,
+        _fmt(_val(r["statistic"]), digits),
+        _p(r["p_value"]),
+        SIGNIFICANT[r["significant"]],
+        r["note"].removeprefix("n/a: "),
+    ]
+
+
 def statistics_section(records: list[dict], metric: str) -> list[str]:
     """Shapiro-Wilk, Kruskal-Wallis and Tukey tables of one metric from the ``stats.csv`` records."""
     lines = []
-    mark = {True: "yes", False: "no", "": "n/a"}
-    shapiro = [r for r in records if r["metric"] == metric and r["test"] == "shapiro"]
+
+    def of(test: str) -> list[dict]:
+        return [r for r in records if r["metric"] == metric and r["test"] == test]
+
     lines += ["", f"**Shapiro-Wilk** (normality of each distribution; significant = not normal at alpha {ALPHA})", ""]
     lines += _md_table(
         ["Map", "UAVs", "Configuration", "n", "W", "p", "significant", "note"],
-        [
-            [
-                r["map"],
-                str(r["uavs"]),
-                r["group"],
-                str(r["n"]),
-                _fmt(_val(r["statistic"]), 3),
-                _p(r["p_value"]),
-                mark[r["significant"]],
-                r["note"].removeprefix("n/a: "),
-            ]
-            for r in shapiro
-        ],
+        [_stat_row(r, r["group"], str(r["n"]), 3) for r in of("shapiro")],
     )
-    kw = [r for r in records if r["metric"] == metric and r["test"] == "kruskal"]
-    if kw:
+    if of("kruskal"):
         lines += ["", "**Kruskal-Wallis** (configurations of one map and swarm size)", ""]
         lines += _md_table(
             ["Map", "UAVs", "Configurations", "n", "H", "p", "significant", "note"],
-            [
-                [
-                    r["map"],
-                    str(r["uavs"]),
-                    r["group"],
-                    str(r["n"]),
-                    _fmt(_val(r["statistic"]), 3),
-                    _p(r["p_value"]),
-                    mark[r["significant"]],
-                    r["note"].removeprefix("n/a: "),
-                ]
-                for r in kw
-            ],
+            [_stat_row(r, r["group"], str(r["n"]), 3) for r in of("kruskal")],
         )
-    tk = [r for r in records if r["metric"] == metric and r["test"] == "tukey"]
-    if tk:
+    if of("tukey"):
         lines += ["", "**Tukey HSD** (pairs; difference = mean of the first − mean of the second)", ""]
         lines += _md_table(
             ["Map", "UAVs", "Pair", "n", "difference", "p", "significant", "note"],
-            [
-                [
-                    r["map"],
-                    str(r["uavs"]),
-                    f"{r['group']} vs {r['other']}",
-                    f"{r['n']}+{r['n_other']}",
-                    _fmt(_val(r["statistic"]), 1),
-                    _p(r["p_value"]),
-                    mark[r["significant"]],
-                    r["note"].removeprefix("n/a: "),
-                ]
-                for r in tk
-            ],
+            [_stat_row(r, f"{r['group']} vs {r['other']}", f"{r['n']}+{r['n_other']}", 1) for r in of("tukey")],
         )
     return lines
 
