@@ -23,7 +23,6 @@ PAPER_MAPS = ("5x5", "6x6", "7x7", "8x8", "9x9")
 
 # Row and column offsets of the actions: 0 north (row-1), 1 east, 2 south, 3 west, 4 hover.
 MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1), (0, 0))
-ACTION_NAMES = ("north", "east", "south", "west", "hover")
 
 Cell = tuple[int, int]
 

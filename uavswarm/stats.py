@@ -32,10 +32,6 @@ class TestResult:
     p_value: float | None
     note: str = ""
 
-    @property
-    def applicable(self) -> bool:
-        return self.p_value is not None
-
     def significant(self, alpha: float = ALPHA) -> bool | None:
         """``p < alpha``, or None where the test did not apply."""
         return None if self.p_value is None else self.p_value < alpha
