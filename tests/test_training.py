@@ -125,3 +125,18 @@ def test_departure_9_next_state_switch_changes_the_run(tmp_path):
 def test_textbook_fidelity_trains(tmp_path):
     results, _ = run(tmp_path, "t", "seeds=[0]", "episodes=2", "fidelity=textbook", "mode=global")
     assert len(results["runs"][0]["episodes"]) == 2
+
+
+def test_the_shared_network_fits_after_each_stored_transition(tmp_path, monkeypatch):
+    """With the textbook next state a cycle's transitions arrive together; still store, fit, store, fit."""
+    sizes = []
+    original = PaperLearner.update
+
+    def spy(self, batch, mask, rows):
+        sizes.append(int(mask[0].sum()))
+        return original(self, batch, mask, rows)
+
+    monkeypatch.setattr(PaperLearner, "update", spy)
+    run(tmp_path, "c", "mode=global", "seeds=[0]", "episodes=1", "max_cycles=5",
+        "fidelity.global_memory=collective", "fidelity.next_state=after_cycle")  # fmt: skip
+    assert sizes == list(range(1, 11))  # 5 cycles x 2 UAVs into one collective memory

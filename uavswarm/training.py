@@ -253,12 +253,10 @@ def loop(cfg: TrainConfig, parts: Parts, max_steps: int | None = None) -> int:
         for i, transition, rows in pending:
             transition.set(("next", "observation"), nxt[key][:, i])
             memories.add(i, transition, rows)
-        if per_uav:
-            for i, _, rows in pending:  # the shared network, UAV after UAV
-                if rows.any():
-                    batch, mask = memories.batch(i)
-                    book.record_loss(learner.update(batch, mask, rows)[:, None], rows[:, None])
-        else:
+            if per_uav and rows.any():  # the shared network: store, fit, then the next UAV's transition
+                batch, mask = memories.batch(i)
+                book.record_loss(learner.update(batch, mask, rows)[:, None], rows[:, None])
+        if not per_uav:
             rows = torch.stack([r for _, _, r in pending], dim=1)  # [S, n]
             if rows.any():
                 batches = [memories.batch(i) for i in range(n)]
