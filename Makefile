@@ -9,9 +9,10 @@ export PYTHONWARNINGS := ignore::DeprecationWarning
 
 PAPER_DIR ?= outputs/paper
 QUICK_DIR ?= outputs/paper-quick
+DQN_DIR   ?= outputs/dqn
 LAUNCHER  ?= hydra/launcher=joblib
 
-.PHONY: install test test-slow train plan plan-paper paper paper-quick report tb bench lint format clean
+.PHONY: install test test-slow train plan plan-paper paper paper-quick dqn-table report tb bench lint format clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -45,6 +46,12 @@ paper: $(STAMP)  ## the paper's grid: 50 jobs x 5 seeds through joblib (one job 
 paper-quick: $(STAMP)  ## the same grid on a small budget (about 5 min on 2 cores), then the report
 	$(PY) -m uavswarm.train -m +sweep=paper_quick $(LAUNCHER) hydra.sweep.dir=$(QUICK_DIR) $(ARGS)
 	$(PY) -m uavswarm.report $(QUICK_DIR)
+
+dqn-table: $(STAMP)  ## the DQN on the 15 paper cases, both modes (25 jobs), the optima, then the comparison table
+	test -d $(DQN_DIR)/planners || $(PY) -m uavswarm.plan -m planner=optimal map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 \
+		hydra.sweep.dir=$(DQN_DIR)/planners
+	$(PY) -m uavswarm.train -m +sweep=dqn $(LAUNCHER) hydra.sweep.dir=$(DQN_DIR) $(ARGS)
+	$(PY) -m uavswarm.compare $(DQN_DIR) $(if $(wildcard $(PAPER_DIR)),--paper $(PAPER_DIR),$(if $(wildcard $(QUICK_DIR)),--paper $(QUICK_DIR)))
 
 report: $(STAMP)  ## table, statistics and figures of a sweep: make report DIR=outputs/paper-quick
 	$(PY) -m uavswarm.report $(or $(DIR),$(PAPER_DIR))

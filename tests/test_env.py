@@ -412,3 +412,19 @@ def test_bfs_policy_covers_every_paper_map(name, n):
     assert td["coverage"].item() == 1.0
     assert td["visited"][0].sum().item() == load_map(name).free_cells
     assert td["invalid_actions"].item() == 0
+
+
+def test_frontier_mask_marks_the_valid_moves_into_unvisited_cells():
+    layout = load_map("5x5", n_uavs=2)
+    env = CoverageEnv(layout.grid, 2, (1,), frontier_mask=True)
+    check_env_specs(env)
+    td = env.reset()
+    assert td["agents", "frontier_mask"][0].tolist() == [[False, True, True, False]] * 2  # right, down from (0,0)
+    td["agents", "action"] = torch.tensor([[1, 2]])  # UAV 0 right to (0,1), UAV 1 down to (1,0)
+    td = env.step(td)["next"]
+    mask = td["agents", "frontier_mask"][0]
+    # (0,1): up invalid, right (0,2) new, down (1,1) an obstacle, left (0,0) visited
+    assert mask[0].tolist() == [False, True, False, False]
+    # (1,0): up (0,0) visited, right (1,1) an obstacle, down (2,0) new, left off the map
+    assert mask[1].tolist() == [False, False, True, False]
+    assert (mask <= td["agents", "action_mask"][0]).all()

@@ -66,3 +66,29 @@ def test_set_epsilon():
     ex = PerSeedEGreedy([0, 1], 4, epsilon=0.5, decay=0.9, floor=0.0)
     ex.set_epsilon(0.125)
     assert ex.eps.tolist() == [0.125, 0.125]
+
+
+def test_several_environments_per_seed_have_their_own_epsilon():
+    ex = PerSeedEGreedy([0, 1], 4, epsilon=1.0, decay=1.0, floor=0.0, envs_per_seed=3)
+    ex.set_epsilon(torch.tensor([0.0, 1.0, 0.0, 0.0, 1.0, 0.0]))
+    changed = torch.zeros(6, dtype=torch.bool)
+    for _ in range(20):
+        changed |= (ex(greedy_td(6, 4))["agents", "action"] != 2).any(-1)
+    assert changed.tolist() == [False, True, False, False, True, False]
+    alone = PerSeedEGreedy([1], 4, 0.5, 1.0, 0.0, envs_per_seed=3)
+    batched = PerSeedEGreedy([0, 1], 4, 0.5, 1.0, 0.0, envs_per_seed=3)
+    for _ in range(20):
+        assert torch.equal(alone(greedy_td(3, 2))["agents", "action"], batched(greedy_td(6, 2))["agents", "action"][3:])
+
+
+def test_preferred_moves_are_drawn_where_there_are_any():
+    ex = PerSeedEGreedy([0], 4, epsilon=1.0, decay=1.0, floor=1.0, masked=True, prefer_key=("agents", "prefer"))
+    seen = [set(), set()]
+    for _ in range(200):
+        td = greedy_td(1, 2)
+        td.set(("agents", "action_mask"), torch.tensor([[[True, True, True, False]] * 2]))
+        td.set(("agents", "prefer"), torch.tensor([[[False, True, False, False], [False, False, False, False]]]))
+        action = ex(td)["agents", "action"][0]
+        for i in range(2):
+            seen[i].add(int(action[i]))
+    assert seen == [{1}, {0, 1, 2}]  # UAV 1 has no preferred move: any allowed one

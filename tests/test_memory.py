@@ -75,22 +75,3 @@ def test_stored_fields_round_trip():
     data, _ = mem.batch(0)
     for key in ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "terminated")]:
         assert torch.equal(data[key][:, 0], tr[key]), key
-
-
-def test_sampling_draws_from_each_seeds_own_stream_and_keeps_masks():
-    def filled(seeds):
-        mem = SwarmMemories(seeds, 1, 100, (1, 2, 2), n_actions=4)
-        for t in range(30):
-            tr = transitions(len(seeds), t)
-            tr.set("action_mask", torch.tensor([[True, False, True, t % 2 == 0]] * len(seeds)))
-            tr.set(("next", "action_mask"), torch.ones(len(seeds), 4, dtype=torch.bool))
-            mem.add(0, tr, torch.ones(len(seeds), dtype=torch.bool))
-        return mem
-
-    alone, batched = filled([7]), filled([3, 7])
-    a, b = alone.sample(0, 16), batched.sample(0, 16)
-    assert a.batch_size == (1, 16) and b.batch_size == (2, 16)
-    assert torch.equal(a["action"][0], b["action"][1])
-    tags = (a["next", "reward"][0, :, 0]).round().int()
-    assert torch.equal(a["action_mask"][0, :, 3], tags % 2 == 0)
-    assert a["next", "action_mask"].all()

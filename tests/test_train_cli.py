@@ -48,6 +48,29 @@ def test_tiny_run_writes_every_artifact(tmp_path):
     assert (out / "results.json").read_text() == before
 
 
+def test_tiny_dqn_run_logs_greedy_evaluations(tmp_path):
+    out = tmp_path / "dqn"
+    proc = train("model=dqn", "map=5x5", "uavs=2", "mode=global", "seeds=[0,1]", "model.frames=120",
+                 "model.eval_every=60", "model.learning_starts=50", "model.envs_per_seed=4", "max_cycles=60",
+                 "progress=false", f"hydra.run.dir={out}")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads((out / "results.json").read_text())
+    assert results["config"]["model"]["name"] == "dqn" and results["config"]["model"]["envs_per_seed"] == 4
+    for run in results["runs"]:
+        assert {"total_actions", "covered", "coverage", "actions", "cycle"} <= set(run["eval"])
+        assert [e["episode"] for e in run["episodes"]] == list(range(len(run["episodes"])))
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(out / "tensorboard" / "seed_1"))
+    acc.Reload()
+    assert [e.step for e in acc.Scalars("eval/total_actions")] == [60, 120]
+    assert len(acc.Scalars("eval/coverage")) == 2 and "train/total_actions" in acc.Tags()["scalars"]
+    from uavswarm.nets import load_swarm
+
+    qnet, meta = load_swarm(out / "networks.pt")
+    assert meta["view"] == [5, 5] and meta["identity"] and qnet.mlp.sizes[0] == 3 * 9 * 9 + 2
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -58,6 +81,10 @@ def test_tiny_run_writes_every_artifact(tmp_path):
         (["map=file", "map.path=/no/such/map.txt"], "map file not found"),
         (["fidelity.td_target=bogus"], "fidelity.td_target must be"),
         (["episodes=zero"], "episodes must be an integer"),
+        (["model=dqn", "model.view=bogus"], "model.view must be egocentric or absolute"),
+        (["model=dqn", "model.own_position_plane=false"], "it needs model.own_position_plane=true"),
+        (["model=dqn", "model.envs_per_seed=0"], "model.envs_per_seed"),
+        (["model=dqn", "model.team_reward=maybe"], "model.team_reward must be true or false"),
     ],
 )
 def test_bad_input_gives_one_line_and_exit_2(tmp_path, args, message):

@@ -112,7 +112,7 @@ def test_departure_7_own_plane_gives_four_input_planes():
     cfg = make_config(*TINY, "fidelity.uav_identity=own_plane")
     env = training.make_env(cfg, per_uav_steps=False)
     assert env.n_planes == 4
-    assert training.make_networks(cfg, env.n_planes * env.n_cells).mlp.sizes[0] == 4 * 25
+    assert training.make_networks(cfg, env).mlp.sizes[0] == 4 * 25
 
 
 def test_departure_9_next_state_switch_changes_the_run(tmp_path):

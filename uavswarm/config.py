@@ -97,9 +97,9 @@ class DQNConfig:
     learning_starts: int = 500
     updates_per_cycle: int = 1
     grad_clip: float = 10.0
-    frames: int = 20_000
-    epsilon_start: float = 1.0
-    epsilon_end: float = 0.02
+    frames: int = 3_000
+    epsilon_start: float = 0.5
+    epsilon_end: float = 0.2
     epsilon_fraction: float = 0.5
     masked: bool = True
     own_position_plane: bool = True
@@ -107,6 +107,17 @@ class DQNConfig:
     step_cost: float = 1.0
     coverage_bonus: float = 1.0
     eval_every: int = 250
+    envs_per_seed: int = 16
+    epsilon_spread: float = 7.0
+    episode_cycles: int = 0
+    return_bound: bool = True
+    team_reward: bool = True
+    view: str = "egocentric"
+    explore: str = "frontier"
+    imitation: float = 1.0
+    margin: float = 0.8
+    uav_identity: bool = True
+    n_steps: int = 1
     rewards: Rewards = field(default_factory=Rewards)
 
 
@@ -183,13 +194,23 @@ def dqn_config_from_dict(values: dict) -> DQNConfig:
     values = dict(values)
     rewards = _build(Rewards, values.pop("rewards", {}), "model.rewards")
     hidden = _hidden(values.pop("hidden", [256, 256]))
-    for flag in ("double", "masked", "own_position_plane"):
+    for flag in ("double", "masked", "own_position_plane", "return_bound", "team_reward", "uav_identity"):
         if flag in values and not isinstance(values[flag], bool):
             raise UavswarmError(f"model.{flag} must be true or false, got {values[flag]!r}")
     model = _build(DQNConfig, values, "model")
     model = DQNConfig(**{**model.__dict__, "hidden": hidden, "rewards": rewards})
     if model.loss not in ("smooth_l1", "l2"):
         raise UavswarmError(f"model.loss must be smooth_l1 or l2, got {model.loss!r}")
+    if model.explore not in ("uniform", "frontier"):
+        raise UavswarmError(f"model.explore must be uniform or frontier, got {model.explore!r}")
+    if model.explore == "frontier" and not model.masked:
+        raise UavswarmError("model.explore=frontier draws among allowed moves: it needs model.masked=true")
+    if model.view not in ("egocentric", "absolute"):
+        raise UavswarmError(f"model.view must be egocentric or absolute, got {model.view!r}")
+    if model.view == "egocentric" and not model.own_position_plane:
+        raise UavswarmError(
+            "model.view=egocentric centres on the own-position plane: it needs model.own_position_plane=true"
+        )
     if model.reward not in ("coverage", "paper"):
         raise UavswarmError(f"model.reward must be coverage or paper, got {model.reward!r}")
     if model.hidden_activation not in ("relu", "linear", "tanh"):
@@ -197,9 +218,13 @@ def dqn_config_from_dict(values: dict) -> DQNConfig:
     _check_range(model.lr, "model.lr", 0.0, 10.0, low_open=True)
     _check_range(model.gamma, "model.gamma", 0.0, 1.0)
     _check_range(model.tau, "model.tau", 0.0, 1.0, low_open=True)
-    for key in ("buffer_size", "batch_size", "updates_per_cycle", "frames", "eval_every"):
+    for key in ("buffer_size", "batch_size", "updates_per_cycle", "frames", "eval_every", "envs_per_seed", "n_steps"):
         _integer(getattr(model, key), f"model.{key}", 1)
     _integer(model.learning_starts, "model.learning_starts", 0)
+    _integer(model.episode_cycles, "model.episode_cycles", 0)
+    _check_range(model.epsilon_spread, "model.epsilon_spread", 0.0, 100.0)
+    _check_range(model.imitation, "model.imitation", 0.0, 100.0)
+    _check_range(model.margin, "model.margin", 0.0, 100.0)
     for key in ("epsilon_start", "epsilon_end", "epsilon_fraction"):
         _check_range(getattr(model, key), f"model.{key}", 0.0, 1.0)
     return model

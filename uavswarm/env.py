@@ -65,6 +65,8 @@ class CoverageEnv(EnvBase):
         starts: start cells (None = all on (0,0); one cell; or one per UAV).
         max_cycles: flight budget; an episode is truncated after this many cycles.
         own_position_plane: add a fourth observation plane marking the observing UAV.
+        frontier_mask: add ``("agents", "frontier_mask")`` ``[S, n, A]``: the valid moves into a
+            cell not yet visited (what a frontier-seeking exploration draws from).
         hover: add action 4 (stay in place; rewarded as a revisit).
         sequential: each UAV sees the moves made before it in the same cycle.
         mark_obstacles: departure 4 (see the module docstring).
@@ -86,6 +88,7 @@ class CoverageEnv(EnvBase):
         starts: Sequence[Sequence[int]] | None = None,
         max_cycles: int = DEFAULT_MAX_CYCLES,
         own_position_plane: bool = False,
+        frontier_mask: bool = False,
         hover: bool = False,
         sequential: bool = False,
         mark_obstacles: bool = True,
@@ -118,6 +121,7 @@ class CoverageEnv(EnvBase):
         self.n_planes = 4 if own_position_plane else 3
         self.max_cycles = max_cycles
         self.own_position_plane = own_position_plane
+        self.frontier_mask = frontier_mask
         self.sequential = sequential
         self.mark_obstacles = mark_obstacles
         self.position_trail = position_trail
@@ -163,6 +167,8 @@ class CoverageEnv(EnvBase):
             "acted": Binary(n=n, shape=(S, n), dtype=torch.bool, device=dev),
             "completes": Binary(n=n, shape=(S, n), dtype=torch.bool, device=dev),
         }
+        if self.frontier_mask:
+            agents["frontier_mask"] = Binary(n=A, shape=(S, n, A), dtype=torch.bool, device=dev)
         if self.solo_observation:
             agents["solo_observation"] = Unbounded((S, n, C, H, W), dtype=torch.float32, device=dev)
         self.observation_spec = Composite(
@@ -394,6 +400,9 @@ class CoverageEnv(EnvBase):
             "acted": self._acted.clone(),
             "completes": self._completes.clone(),
         }
+        if self.frontier_mask:
+            unvisited = ~self._visited.gather(1, self._next_cell[pos].reshape(S, -1)).reshape(S, n, -1)
+            agents["frontier_mask"] = self._valid[pos] & unvisited
         if self.solo_observation:
             agents["solo_observation"] = self._solo.view(S, n, self.n_planes, H, W).clone()
         return TensorDict(

@@ -24,11 +24,15 @@ class PerSeedEGreedy(EGreedyModule):
     or with ``masked=True`` uniform over the moves that ``("agents", "action_mask")`` allows.
 
     Args:
-        seeds: the run seeds, one per batch row.
+        seeds: the run seeds.
         n_actions: size of the action set.
         epsilon, decay, floor: initial epsilon, per-episode factor, lower bound.
         masked: draw random actions among the valid moves only.
         action_key: where the greedy action is read and the final action written.
+        envs_per_seed: environments per seed; batch row ``b`` belongs to seed ``b // envs_per_seed``
+            and has its own epsilon, the seed's stream serving all its rows.
+        prefer_key: with ``masked``, random actions are drawn among the moves this mask allows
+            (e.g. ``("agents", "frontier_mask")``) wherever it allows any.
     """
 
     def __init__(
@@ -40,6 +44,8 @@ class PerSeedEGreedy(EGreedyModule):
         floor: float,
         masked: bool = False,
         action_key=("agents", "action"),
+        envs_per_seed: int = 1,
+        prefer_key=None,
     ):
         mask_key = ("agents", "action_mask") if masked else None
         super().__init__(
@@ -48,31 +54,38 @@ class PerSeedEGreedy(EGreedyModule):
         self.masked = masked
         self.n_actions = n_actions
         self.decay, self.floor = float(decay), float(floor)
-        self.register_buffer("eps", torch.full((len(seeds),), float(epsilon), dtype=torch.float64))  # [S]
+        self.envs_per_seed = envs_per_seed
+        self.prefer_key = prefer_key
+        rows = len(seeds) * envs_per_seed
+        self.register_buffer("eps", torch.full((rows,), float(epsilon), dtype=torch.float64))  # [S * E]
         self.generators = [torch.Generator().manual_seed(derive_seed(s, 2)) for s in seeds]
 
     def end_episode(self, rows: torch.Tensor) -> None:
-        """Decay the epsilon of the seeds whose episode just ended (``rows`` ``[S]`` bool)."""
+        """Decay the epsilon of the rows whose episode just ended (``rows`` ``[S * E]`` bool)."""
         decayed = torch.clamp(self.eps * self.decay, min=self.floor)
         self.eps.copy_(torch.where(rows.to(self.eps.device), decayed, self.eps))
 
-    def set_epsilon(self, value: float) -> None:
-        """Set every seed's epsilon (schedules driven by the training loop)."""
-        self.eps.fill_(value)
+    def set_epsilon(self, value: float | torch.Tensor) -> None:
+        """Set the epsilon of every row (one value, or one per row ``[S * E]``)."""
+        self.eps.copy_(torch.as_tensor(value, dtype=self.eps.dtype).expand_as(self.eps))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if exploration_type() not in (ExplorationType.RANDOM, None):
             return tensordict
-        action = tensordict.get(self.action_key)  # [S, n]
-        n, A = action.shape[1], self.n_actions
+        action = tensordict.get(self.action_key)  # [S * E, n]
+        n, A, k = action.shape[1], self.n_actions, self.envs_per_seed * action.shape[1]
         # The same draws per seed and step whatever the batch: a seed's stream is its own.
-        explore = torch.stack([torch.rand(n, generator=g) for g in self.generators]).to(action.device)
+        explore = torch.stack([torch.rand(k, generator=g) for g in self.generators]).reshape(-1, n)
         if self.masked:
-            scores = torch.stack([torch.rand(n, A, generator=g) for g in self.generators]).to(action.device)
+            scores = torch.stack([torch.rand(k, A, generator=g) for g in self.generators]).reshape(-1, n, A)
             mask = tensordict.get(self.action_mask_key)
-            random_action = scores.masked_fill(~mask, -1.0).argmax(-1)  # uniform over the allowed moves
+            if self.prefer_key is not None:
+                prefer = tensordict.get(self.prefer_key)
+                mask = torch.where(prefer.any(-1, keepdim=True), prefer, mask)
+            random_action = scores.to(action.device).masked_fill(~mask, -1.0).argmax(-1)  # uniform over allowed moves
         else:
-            random_action = torch.stack([torch.randint(A, (n,), generator=g) for g in self.generators])
+            random_action = torch.stack([torch.randint(A, (k,), generator=g) for g in self.generators]).reshape(-1, n)
             random_action = random_action.to(action.device)
-        tensordict.set(self.action_key, torch.where(explore < self.eps[:, None], random_action, action))
+        explore = explore.to(action.device) < self.eps[:, None]
+        tensordict.set(self.action_key, torch.where(explore, random_action, action))
         return tensordict

@@ -31,9 +31,9 @@ def make_fifo(
 class SwarmMemories:
     """FIFO memories for ``n_seeds`` runs of ``n_uavs`` UAVs.
 
-    A transition is stored as one flat float row ``[obs | next obs | action | reward | terminal
-    (| action mask | next action mask)]``: a plain-tensor storage writes in microseconds, a nested
-    TensorDict in a millisecond, and the memory is written after every single UAV action.
+    A transition is stored as one flat float row ``[obs | next obs | action | reward | terminal]``:
+    a plain-tensor storage writes in microseconds, a nested TensorDict in a millisecond, and the
+    memory is written after every single UAV action.
 
     Args:
         seeds: the run seeds (each memory samples from its own stream).
@@ -41,7 +41,6 @@ class SwarmMemories:
         capacity: transitions kept per memory.
         obs_shape: shape of one observation (``(C, H, W)``).
         collective: one memory per seed for all UAVs instead of one per UAV.
-        n_actions: with a value, the action masks of both states are stored too.
     """
 
     def __init__(
@@ -52,14 +51,12 @@ class SwarmMemories:
         obs_shape,
         collective: bool = False,
         device="cpu",
-        n_actions: int | None = None,
     ):
         self.n_seeds, self.n_uavs, self.capacity = len(seeds), n_uavs, capacity
         self.obs_shape = torch.Size(obs_shape)
         self.obs_size = self.obs_shape.numel()
         self.collective = collective
         self.device = device
-        self.n_actions = n_actions
         n_memories = 1 if collective else n_uavs
         self.buffers = [
             [
@@ -86,8 +83,6 @@ class SwarmMemories:
             transitions["next", "reward"].reshape(-1, 1),
             transitions["next", "terminated"].float().reshape(-1, 1),
         ]
-        if self.n_actions:
-            parts += [transitions["action_mask"].float(), transitions["next", "action_mask"].float()]
         flat = torch.cat(parts, dim=1)  # [S, width]
         m = self.memory_of(uav)
         for s in rows.nonzero().flatten().tolist():
@@ -99,7 +94,7 @@ class SwarmMemories:
 
     @property
     def width(self) -> int:
-        return 2 * self.obs_size + 3 + (2 * self.n_actions if self.n_actions else 0)
+        return 2 * self.obs_size + 3
 
     def batch(self, uav: int) -> tuple[TensorDict, torch.Tensor]:
         """The whole memory that trains after ``uav``'s action, for every seed.
@@ -119,12 +114,6 @@ class SwarmMemories:
                 mask[s, :count] = True
         return self._unflatten(rows), mask
 
-    def sample(self, uav: int, batch_size: int) -> TensorDict:
-        """``batch_size`` transitions drawn uniformly (with replacement) from each seed's memory ``[S, B]``."""
-        m = self.memory_of(uav)
-        rows = torch.stack([self.buffers[s][m].sample(batch_size) for s in range(self.n_seeds)])
-        return self._unflatten(rows)
-
     def _unflatten(self, rows: torch.Tensor) -> TensorDict:
         S, K, n = rows.shape[0], rows.shape[1], self.obs_size
         terminal = rows[..., 2 * n + 2 : 2 * n + 3].bool()
@@ -141,8 +130,4 @@ class SwarmMemories:
             },
             batch_size=(S, K),
         )
-        if self.n_actions:
-            A, start = self.n_actions, 2 * n + 3
-            data.set("action_mask", rows[..., start : start + A].bool())
-            data.set(("next", "action_mask"), rows[..., start + A : start + 2 * A].bool())
         return data

@@ -91,30 +91,92 @@ class SeedBatchedMLP(nn.Module):
         return h.reshape(*lead, h.shape[-1])
 
 
-class SwarmQNetwork(nn.Module):
-    """Q-values for every UAV: ``[S, n, C, H, W]`` observations -> ``[S, n, A]``.
+class EgocentricView(nn.Module):
+    """Observations re-centred on the observing UAV: ``[..., C, H, W]`` -> ``[..., (C-1) * (2H-1) * (2W-1)]``.
 
+    The last plane marks the observing UAV; the other planes are shifted so that it sits at the
+    centre of a ``(2H-1) x (2W-1)`` window (which holds the whole map from any cell), the outside
+    reading 0 (no free cell, nothing visited, no UAV). Directions to unvisited cells then become
+    the same input features wherever the UAV is, which a dense network learns far more easily.
+
+    Args:
+        height, width: the map's size.
+    """
+
+    def __init__(self, height: int, width: int):
+        super().__init__()
+        self.height, self.width = height, width
+        H, W = height, width
+        r = torch.arange(H)[:, None, None, None] + torch.arange(2 * H - 1)[None, None, :, None] - (H - 1)
+        c = torch.arange(W)[None, :, None, None] + torch.arange(2 * W - 1)[None, None, None, :] - (W - 1)
+        inside = (r >= 0) & (r < H) & (c >= 0) & (c < W)  # [H, W, 2H-1, 2W-1]
+        index = torch.where(inside, r * W + c, H * W)  # H * W: the outside cell
+        # a plain tensor, not a buffer: TorchRL's target-network copies would otherwise blend it
+        self.index = index.reshape(H * W, -1)  # [cell, window]
+
+    def out_features(self, planes: int) -> int:
+        return (planes - 1) * (2 * self.height - 1) * (2 * self.width - 1)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        lead, C = observation.shape[:-3], observation.shape[-3]
+        flat = observation.reshape(-1, C, self.height * self.width)
+        own = flat[:, -1].argmax(-1)  # [N] the observing UAV's cell
+        padded = torch.cat([flat[:, :-1], flat.new_zeros(flat.shape[0], C - 1, 1)], dim=-1)
+        if self.index.device != observation.device:
+            self.index = self.index.to(observation.device)
+        window = self.index[own][:, None, :].expand(-1, C - 1, -1)
+        return padded.gather(2, window).reshape(*lead, -1)
+
+
+class SwarmQNetwork(nn.Module):
+    """Q-values for every UAV: ``[B, n, C, H, W]`` observations -> ``[B, n, A]``.
+
+    ``B = S * envs_per_seed`` environment rows, row ``b`` belonging to seed ``b // envs_per_seed``
+    (the DQN runs several environments per seed; the paper's learners one).
     Global mode (``mlp.nets_per_seed == 1``): every UAV of a seed uses that seed's network.
     Local mode (``nets_per_seed == n``): UAV ``i`` of seed ``s`` uses row ``s * n + i``.
     """
 
-    def __init__(self, mlp: SeedBatchedMLP, n_uavs: int):
+    def __init__(
+        self,
+        mlp: SeedBatchedMLP,
+        n_uavs: int,
+        envs_per_seed: int = 1,
+        view: EgocentricView | None = None,
+        identity: bool = False,
+    ):
         super().__init__()
         if mlp.nets_per_seed not in (1, n_uavs):
             raise ValueError(f"need 1 or {n_uavs} networks per seed, got {mlp.nets_per_seed}")
         self.mlp = mlp
         self.n_uavs = n_uavs
+        self.envs_per_seed = envs_per_seed
+        self.view = view
+        self.identity = identity
+
+    def features(self, observation: torch.Tensor, uav: torch.Tensor) -> torch.Tensor:
+        """The network inputs of observations ``[..., C, H, W]`` of UAVs ``uav`` ``[...]``: flattened
+        or the egocentric view, then (with ``identity``) the one-hot UAV index, without which a
+        shared network gives UAVs on the same cell the same action for ever."""
+        x = self.view(observation) if self.view is not None else observation.flatten(start_dim=-3)
+        if self.identity:
+            x = torch.cat([x, nn.functional.one_hot(uav, self.n_uavs).to(x.dtype)], dim=-1)
+        return x
 
     @property
     def local(self) -> bool:
         return self.mlp.nets_per_seed > 1
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
-        S, n = observation.shape[:2]
-        x = observation.reshape(S, n, -1)  # [S, n, in]
-        if self.local:
-            return self.mlp(x.reshape(S * n, 1, -1)).reshape(S, n, -1)
-        return self.mlp(x)
+        B, n = observation.shape[:2]
+        E = self.envs_per_seed
+        S = B // E
+        uav = torch.arange(n, device=observation.device).expand(B, n)
+        x = self.features(observation, uav).reshape(S, E, n, -1)
+        if self.local:  # rows s * n + i, the seed's environments along the batch
+            q = self.mlp(x.transpose(1, 2).reshape(S * n, E, -1))
+            return q.reshape(S, n, E, -1).transpose(1, 2).reshape(B, n, -1)
+        return self.mlp(x.reshape(S, E * n, -1)).reshape(B, n, -1)
 
 
 def save_swarm(qnet: SwarmQNetwork, path) -> None:
@@ -128,6 +190,8 @@ def save_swarm(qnet: SwarmQNetwork, path) -> None:
             "sizes": mlp.sizes,
             "hidden_activation": mlp.activation_name,
             "output": "softmax" if mlp.softmax_output else "linear",
+            "view": [qnet.view.height, qnet.view.width] if qnet.view is not None else None,
+            "identity": qnet.identity,
             "state_dict": {k: v.cpu() for k, v in qnet.state_dict().items()},
         },
         path,
@@ -139,6 +203,7 @@ def load_swarm(path) -> tuple[SwarmQNetwork, dict]:
     saved = torch.load(path, map_location="cpu", weights_only=True)
     mlp = SeedBatchedMLP(saved["seeds"], saved["sizes"], saved["hidden_activation"], saved["output"],
                          saved["nets_per_seed"])  # fmt: skip
-    qnet = SwarmQNetwork(mlp, saved["n_uavs"])
+    view = EgocentricView(*saved["view"]) if saved.get("view") else None
+    qnet = SwarmQNetwork(mlp, saved["n_uavs"], view=view, identity=saved.get("identity", False))
     qnet.load_state_dict(saved["state_dict"])
     return qnet, {k: v for k, v in saved.items() if k != "state_dict"}

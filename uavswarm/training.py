@@ -30,7 +30,7 @@ from uavswarm.env import CoverageEnv
 from uavswarm.exploration import PerSeedEGreedy
 from uavswarm.learner import PaperLearner
 from uavswarm.memory import SwarmMemories
-from uavswarm.nets import SeedBatchedMLP, SwarmQNetwork, save_swarm
+from uavswarm.nets import EgocentricView, SeedBatchedMLP, SwarmQNetwork, save_swarm
 from uavswarm.plots import paths_figure, save_figure
 from uavswarm.results import best_episode, make_results, write_results
 
@@ -38,13 +38,19 @@ N_ACTIONS = 4
 
 
 # ---------------------------------------------------------------------------- the parts
-def make_env(cfg: TrainConfig, per_uav_steps: bool) -> CoverageEnv:
+def make_env(
+    cfg: TrainConfig, per_uav_steps: bool, envs_per_seed: int = 1, max_cycles: int | None = None
+) -> CoverageEnv:
     """The environment: the paper's rewards and the fidelity switches that shape observations
-    (4, 5, 7, 9) for the paper's learners; the DQN's own reward and observation options."""
+    (4, 5, 7, 9) for the paper's learners; the DQN's own reward and observation options.
+
+    ``envs_per_seed`` replicas per seed (rows ``s * envs_per_seed + e``); ``max_cycles`` replaces
+    the run's flight budget (the DQN's shorter training episodes)."""
     model, fid = cfg.model, cfg.fidelity
     if isinstance(model, DQNConfig):
         options = dict(own_position_plane=model.own_position_plane, mark_obstacles=False, position_trail=False,
-                       reward=model.reward, step_cost=model.step_cost, coverage_bonus=model.coverage_bonus)  # fmt: skip
+                       reward=model.reward, step_cost=model.step_cost, coverage_bonus=model.coverage_bonus,
+                       frontier_mask=model.explore == "frontier")  # fmt: skip
     else:
         options = dict(
             own_position_plane=fid.uav_identity == "own_plane",
@@ -55,9 +61,9 @@ def make_env(cfg: TrainConfig, per_uav_steps: bool) -> CoverageEnv:
     return CoverageEnv(
         cfg.layout.grid,
         cfg.n_uavs,
-        (len(cfg.seeds),),
+        (len(cfg.seeds) * envs_per_seed,),
         starts=cfg.layout.starts,
-        max_cycles=cfg.max_cycles,
+        max_cycles=max_cycles or cfg.max_cycles,
         per_uav_steps=per_uav_steps,
         new_cell_reward=model.rewards.new_cell,
         revisit_reward=model.rewards.revisit,
@@ -67,12 +73,17 @@ def make_env(cfg: TrainConfig, per_uav_steps: bool) -> CoverageEnv:
     )
 
 
-def make_networks(cfg: TrainConfig, in_features: int) -> SwarmQNetwork:
-    """One network per UAV (local) or one shared (global), each with weights per seed."""
-    sizes = [in_features, *cfg.model.hidden, N_ACTIONS]
-    output = "linear" if isinstance(cfg.model, DQNConfig) else cfg.fidelity.output
+def make_networks(cfg: TrainConfig, env: CoverageEnv) -> SwarmQNetwork:
+    """One network per UAV (local) or one shared (global), each with weights per seed; the DQN
+    may look through the egocentric view (``model.view``)."""
+    dqn = isinstance(cfg.model, DQNConfig)
+    view = EgocentricView(env.height, env.width) if dqn and cfg.model.view == "egocentric" else None
+    identity = dqn and cfg.model.uav_identity and cfg.mode == "global" and cfg.n_uavs > 1
+    in_features = view.out_features(env.n_planes) if view is not None else env.n_planes * env.n_cells
+    sizes = [in_features + (cfg.n_uavs if identity else 0), *cfg.model.hidden, N_ACTIONS]
+    output = "linear" if dqn else cfg.fidelity.output
     mlp = SeedBatchedMLP(cfg.seeds, sizes, cfg.model.hidden_activation, output, cfg.n_nets)
-    return SwarmQNetwork(mlp, cfg.n_uavs).to(cfg.device)
+    return SwarmQNetwork(mlp, cfg.n_uavs, view=view, identity=identity).to(cfg.device)
 
 
 def make_policy(cfg: TrainConfig, qnet: SwarmQNetwork, env: CoverageEnv):
@@ -90,7 +101,9 @@ def make_policy(cfg: TrainConfig, qnet: SwarmQNetwork, env: CoverageEnv):
         action_mask_key=("agents", "action_mask") if masked else None,
     )
     if dqn:  # epsilon follows the loop's linear schedule
-        explorer = PerSeedEGreedy(cfg.seeds, N_ACTIONS, cfg.model.epsilon_start, 1.0, 0.0, masked=masked)
+        prefer = ("agents", "frontier_mask") if cfg.model.explore == "frontier" else None
+        explorer = PerSeedEGreedy(cfg.seeds, N_ACTIONS, cfg.model.epsilon_start, 1.0, 0.0, masked=masked,
+                                  envs_per_seed=qnet.envs_per_seed, prefer_key=prefer)  # fmt: skip
     else:
         ex = cfg.model.exploration
         explorer = PerSeedEGreedy(cfg.seeds, N_ACTIONS, ex.epsilon, ex.decay, ex.floor)
@@ -113,21 +126,29 @@ def make_loggers(cfg: TrainConfig, out_dir: Path) -> list:
 
 # ---------------------------------------------------------------------------- bookkeeping
 class EpisodeBook:
-    """Per-seed running figures of the current episode and the records of finished ones."""
+    """Per-row running figures of the current episode and the records of finished ones.
 
-    def __init__(self, cfg: TrainConfig):
-        S, n = len(cfg.seeds), cfg.n_uavs
-        self.cfg = cfg
+    Args:
+        rows: environment rows (one per seed for the paper's learners).
+        n_uavs: UAVs per row.
+        max_cycles: the longest episode.
+        episodes: a row is ``finished`` after this many episodes (``None``: never).
+        device: where the ``finished`` flags live.
+    """
+
+    def __init__(self, rows: int, n_uavs: int, max_cycles: int, episodes: int | None = None, device="cpu"):
+        S, n = rows, n_uavs
+        self.n_uavs, self.episodes = n_uavs, episodes
         self.episode = [0] * S
         self.records: list[list[dict]] = [[] for _ in range(S)]
         self.plans: list[dict[int, list[list[int]]]] = [{} for _ in range(S)]
-        self.finished = torch.zeros(S, dtype=torch.bool, device=cfg.device)  # beside the env's flags
+        self.finished = torch.zeros(S, dtype=torch.bool, device=device)  # beside the env's flags
         self.returns = torch.zeros(S, dtype=torch.float64)
         self.loss_sum = torch.zeros(S, dtype=torch.float64)
         self.loss_count = torch.zeros(S, dtype=torch.long)
         self.started = [time.perf_counter()] * S
-        self.actions = torch.zeros(S, cfg.max_cycles, n, dtype=torch.long)  # [S, cycle, uav]
-        self.acted = torch.zeros(S, cfg.max_cycles, n, dtype=torch.bool)
+        self.actions = torch.zeros(S, max_cycles, n, dtype=torch.long)  # [S, cycle, uav]
+        self.acted = torch.zeros(S, max_cycles, n, dtype=torch.bool)
 
     def record_action(self, uav: int, cycle: torch.Tensor, action: torch.Tensor, reward, rows) -> None:
         """Note UAV ``uav``'s action and reward ``[S]`` for the seeds in ``rows``."""
@@ -153,7 +174,7 @@ class EpisodeBook:
         for s in rows.nonzero().flatten().tolist():
             cycles = int(final["cycles"][s])
             acted = self.acted[s, :cycles]
-            plan = [self.actions[s, :cycles, i][acted[:, i]].tolist() for i in range(self.cfg.n_uavs)]
+            plan = [self.actions[s, :cycles, i][acted[:, i]].tolist() for i in range(self.n_uavs)]
             seconds = time.perf_counter() - self.started[s]
             record = {
                 "episode": self.episode[s],
@@ -169,7 +190,7 @@ class EpisodeBook:
             self.records[s].append(record)
             self.plans[s][self.episode[s]] = plan
             self.episode[s] += 1
-            self.finished[s] = self.episode[s] >= self.cfg.episodes
+            self.finished[s] = self.episodes is not None and self.episode[s] >= self.episodes
             self.returns[s] = self.loss_sum[s] = 0.0
             self.loss_count[s] = 0
             self.actions[s] = 0
@@ -204,14 +225,15 @@ def build(cfg: TrainConfig, out_dir: Path) -> Parts:
     """
     out_dir = Path(out_dir)
     env = make_env(cfg, per_uav_steps=cfg.mode == "global")
-    qnet = make_networks(cfg, env.n_planes * env.n_cells)
+    qnet = make_networks(cfg, env)
     policy, explorer = make_policy(cfg, qnet, env)
     learner = PaperLearner(qnet.mlp, cfg.model, cfg.fidelity, N_ACTIONS)
     memories = make_memories(cfg, env)
     collector = Collector(
         env, policy, frames_per_batch=len(cfg.seeds), total_frames=-1, auto_register_policy_transforms=False
     )
-    return Parts(env, qnet, explorer, learner, memories, collector, make_loggers(cfg, out_dir), EpisodeBook(cfg))
+    return Parts(env, qnet, explorer, learner, memories, collector, make_loggers(cfg, out_dir),
+                 EpisodeBook(len(cfg.seeds), cfg.n_uavs, cfg.max_cycles, cfg.episodes, cfg.device))  # fmt: skip
 
 
 def transition_of(data: TensorDict, uav: int) -> TensorDict:
@@ -305,16 +327,16 @@ def train(cfg: TrainConfig, out_dir: Path) -> dict:
 
 
 @torch.no_grad()
-def greedy_rollouts(cfg: TrainConfig, qnet: SwarmQNetwork) -> list[dict]:
-    """Roll out the final networks greedily (epsilon 0) under the training flight budget."""
-    env = make_env(cfg, per_uav_steps=False)
+def greedy_rollouts(cfg: TrainConfig, qnet: SwarmQNetwork, max_cycles: int | None = None) -> list[dict]:
+    """Roll out the networks greedily (epsilon 0) under the run's flight budget (or ``max_cycles``)."""
+    env = make_env(cfg, per_uav_steps=False, max_cycles=max_cycles)
     policy, _ = make_policy(cfg, qnet, env)
     S, n = len(cfg.seeds), cfg.n_uavs
     plans: list[list[list[int]]] = [[[] for _ in range(n)] for _ in range(S)]
     running = torch.ones(S, dtype=torch.bool)
     td = env.reset()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for _ in range(cfg.max_cycles):
+        for _ in range(env.max_cycles):
             td = env.step(policy(td))
             acted = td["next", "agents", "acted"].cpu()
             actions = td["agents", "action"].cpu()
