@@ -139,9 +139,7 @@ class EpisodeMemories:
             if bool(covered[b]) and (self.best_total[s] is None or total < self.best_total[s]):
                 self.best_total[s] = total
                 self.best[s] = [rows.clone() for rows in per_memory]
-            self.pending[b] = 0.0
-            self.acted[b] = False
-            self.length[b] = 0
+            self.length[b] = 0  # the next episode rewrites cycles 0.. before they are read
 
     def _spans(self, steps: torch.Tensor, acted: torch.Tensor) -> torch.Tensor:
         """One UAV's transitions ``[T, width]`` (it acts in cycles ``0..k-1``) as n-step spans."""
