@@ -37,6 +37,11 @@ def _seconds(row: Row) -> float | None:
     return total
 
 
+def _mode(key) -> str:
+    """One UAV: local and global are the same system."""
+    return key.mode if key.uavs > 1 else "any"
+
+
 def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dict]:
     """One record per DQN configuration (columns :data:`COLUMNS`, None where unknown)."""
     found = scan(dqn_dir)
@@ -50,7 +55,7 @@ def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dic
         plans += paper.plans
         for r in build_rows(paper.runs):
             if r.key.model == "proposed":
-                paper_rows[(r.key.map, r.key.uavs, r.key.mode if r.key.uavs > 1 else "any")] = r
+                paper_rows[(r.key.map, r.key.uavs, _mode(r.key))] = r
     yardsticks, _ = planner_yardsticks(plans, rows)
     records = []
     for row in rows:
@@ -59,13 +64,13 @@ def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dic
         optimum = y.optimum if y else None
         greedy = mean_std(row.eval_values)
         covered, seeds = len(row.eval_values), len(row.seeds)
-        paper = paper_rows.get((k.map, k.uavs, k.mode if k.uavs > 1 else "any"))
+        paper = paper_rows.get((k.map, k.uavs, _mode(k)))
         ratio = greedy["mean"] / optimum if optimum and covered == seeds and covered else None
         records.append(
             {
                 "map": k.map,
                 "uavs": k.uavs,
-                "mode": k.mode if k.uavs > 1 else "any",
+                "mode": _mode(k),
                 "optimum": optimum,
                 "paper_best": mean_std(paper.best_values)["mean"] if paper and paper.best_values else None,
                 "paper_greedy": mean_std(paper.eval_values)["mean"] if paper and paper.eval_values else None,
