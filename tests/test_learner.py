@@ -79,30 +79,84 @@ def test_keras_mse_averages_over_outputs_and_real_samples():
     assert torch.allclose(pred.grad, want, atol=1e-7)
 
 
-def test_update_equals_two_keras_epochs_of_an_independent_torch_model():
-    lrn = learner([0], Fidelity(train_map_plane="map"))
-    net = lrn.mlp
-    ref = nn.Sequential(nn.Linear(IN, 16), nn.ReLU(), nn.Linear(16, 4), nn.Softmax(-1))
-    with torch.no_grad():
-        ref[0].weight.copy_(net.weights[0][0].T)
-        ref[0].bias.copy_(net.biases[0][0, 0])
-        ref[2].weight.copy_(net.weights[1][0].T)
-        ref[2].bias.copy_(net.biases[1][0, 0])
+def reference_model(net, activation):
+    """An independent torch model with the weights of ``net``'s row 0."""
+    layers = []
+    for k, (w, b) in enumerate(zip(net.weights, net.biases)):
+        lin = nn.Linear(*w.shape[1:])
+        with torch.no_grad():
+            lin.weight.copy_(w[0].T)
+            lin.bias.copy_(b[0, 0])
+        layers.append(lin)
+        if k < len(net.weights) - 1:
+            layers.append({"relu": nn.ReLU(), "tanh": nn.Tanh(), "linear": nn.Identity()}[activation])
+    if net.softmax_output:
+        layers.append(nn.Softmax(-1))
+    return nn.Sequential(*layers)
+
+
+@pytest.mark.parametrize(
+    "train_map, output, activation, hidden, optimizer",
+    [
+        ("map", "softmax", "relu", [16], "sgd"),
+        ("zeros", "softmax", "relu", [16], "sgd"),
+        ("zeros", "linear", "tanh", [16, 8], "sgd"),
+        ("map", "linear", "linear", [8, 8], "rmsprop"),
+        ("zeros", "softmax", "relu", [16], "rmsprop"),
+    ],
+)
+def test_update_equals_keras_epochs_of_an_independent_torch_model(train_map, output, activation, hidden, optimizer):
+    # the hand-written gradients against autograd on an nn.Sequential, departure 3 included
+    fidelity = Fidelity(train_map_plane=train_map, output=output)
+    lr = 0.01 if optimizer == "sgd" else 0.001
+    net = SeedBatchedMLP([0], [IN, *hidden, 4], activation, output)
+    lrn = PaperLearner(net, ModelConfig(gamma=0.83, optimizer=optimizer, lr=lr), fidelity)
+    ref = reference_model(net, activation)
     b = batch(1, 10, seed=5)
     x = b["observation"][0].flatten(1)
-    with torch.no_grad():  # targets fixed before the fit, as Keras' prepare_data does
-        y = ref(x).clone()
-        nxt = ref(b["next", "observation"][0].flatten(1)).argmax(-1).float()
-        y[torch.arange(10), b["action"][0]] = b["next", "reward"][0, :, 0] + 0.83 * nxt
-    opt = torch.optim.SGD(ref.parameters(), lr=0.01)
-    for _ in range(2):
-        opt.zero_grad()
-        nn.functional.mse_loss(ref(x), y).backward()
-        opt.step()
-    lrn.update(b, torch.ones(1, 10, dtype=torch.bool), torch.tensor([True]))
-    assert torch.allclose(net.weights[0][0].T, ref[0].weight, atol=1e-6)
-    assert torch.allclose(net.weights[1][0].T, ref[2].weight, atol=1e-6)
-    assert torch.allclose(net.biases[1][0, 0], ref[2].bias, atol=1e-6)
+    fit_x = x.clone()
+    if train_map == "zeros":
+        fit_x[:, : H * W] = 0.0
+    if optimizer == "sgd":
+        opt = torch.optim.SGD(ref.parameters(), lr=lr)
+    else:
+        opt = torch.optim.RMSprop(ref.parameters(), lr=lr, alpha=0.9, eps=1e-7)
+    for _ in range(3):  # three updates of two epochs
+        with torch.no_grad():  # targets fixed before the fit, as Keras' prepare_data does
+            y = ref(x).clone()
+            nxt = ref(b["next", "observation"][0].flatten(1)).argmax(-1).float()
+            y[torch.arange(10), b["action"][0]] = b["next", "reward"][0, :, 0] + 0.83 * nxt
+        for _ in range(2):
+            opt.zero_grad()
+            nn.functional.mse_loss(ref(fit_x), y).backward()
+            opt.step()
+        lrn.update(b, torch.ones(1, 10, dtype=torch.bool), torch.tensor([True]))
+    linears = [m for m in ref if isinstance(m, nn.Linear)]
+    for w, bias, lin in zip(net.weights, net.biases, linears):
+        assert torch.allclose(w[0].T, lin.weight, atol=1e-6)
+        assert torch.allclose(bias[0, 0], lin.bias, atol=1e-6)
+
+
+@pytest.mark.parametrize("train_map", ["map", "zeros"])
+def test_a_known_map_plane_gives_the_update_of_the_stored_one(train_map):
+    # the map plane's part of the first layer computed once per row equals the per-sample one
+    plane = torch.tensor([1.0, 0.0, 1.0, 1.0])
+    b = batch(2, 9, seed=2)
+    for key in ("observation", ("next", "observation")):
+        b[key][:, :, 0] = plane.view(H, W)
+    fidelity = Fidelity(train_map_plane=train_map)
+    known, stored = (
+        PaperLearner(SeedBatchedMLP([0, 1], [IN, 16, 4], "relu", "softmax"), ModelConfig(gamma=0.83), fidelity, 4, p)
+        for p in (plane, None)
+    )
+    mask = torch.ones(2, 9, dtype=torch.bool)
+    assert torch.allclose(known.targets(b), stored.targets(b), atol=1e-6)
+    for _ in range(3):
+        la = known.update(b, mask, torch.tensor([True, True]))
+        lb = stored.update(b, mask, torch.tensor([True, True]))
+        assert torch.allclose(la, lb, atol=1e-6)
+    for p, q in zip(known.mlp.parameters(), stored.mlp.parameters()):
+        assert torch.allclose(p, q, atol=1e-6)
 
 
 @pytest.mark.parametrize("optimizer", ["sgd", "rmsprop"])
@@ -140,16 +194,6 @@ def test_step_rows_on_a_fresh_rmsprop_leaves_masked_state_at_zero():
     step_rows(opt, torch.tensor([True, False]))
     assert torch.equal(p[1], torch.ones(3)) and (p[0] < 1).all()
     assert torch.equal(opt.state[p]["square_avg"][1], torch.zeros(3))
-
-
-def test_departure_3_zeroes_the_map_plane_only_in_training_inputs():
-    b = batch(1, 4)
-    b["observation"][:, :, 0] = 1.0
-    zeros = learner([0]).fit_inputs(b).reshape(1, 4, C, H, W)
-    assert (zeros[:, :, 0] == 0).all() and torch.equal(zeros[:, :, 1:], b["observation"][:, :, 1:])
-    kept = learner([0], Fidelity(train_map_plane="map")).fit_inputs(b).reshape(1, 4, C, H, W)
-    assert torch.equal(kept, b["observation"])
-    assert (b["observation"][:, :, 0] == 1).all()  # the stored batch itself is untouched
 
 
 def test_departure_2_output_layer():

@@ -87,7 +87,12 @@ def matmul_ceiling(S: int, rows: int, inputs: int, hidden: int) -> float:
 
 @benchmark("train")
 def bench_train(args: argparse.Namespace) -> None:
-    """Agent-actions per second, each with its training update (proposed, 9x9, 3 UAVs, S=5)."""
+    """Agent-actions per second, each with its training update (proposed, 9x9, 3 UAVs, S=5).
+
+    GFLOP/s counts the work of a dense implementation of the update
+    (:meth:`~uavswarm.learner.PaperLearner.multiply_adds`, about 90 million multiply-adds on
+    9x9); the learner skips the part of it known to be zero or repeated, so it executes less.
+    """
     import tempfile
 
     from uavswarm.training import build, loop

@@ -157,6 +157,11 @@ class CoverageEnv(EnvBase):
         self._map_plane = self._free.float()  # [L] 1 = free, 0 = obstacle (the paper's convention)
         self._size_bonus = float(max(H, W))
 
+    @property
+    def map_plane(self) -> torch.Tensor:
+        """The map plane ``[H * W]`` of every observation (1 free, 0 obstacle): it never changes."""
+        return self._map_plane
+
     def _make_specs(self) -> None:
         S, n, C, H, W, A = self.batch_size[0], self.n_uavs, self.n_planes, self.height, self.width, self.n_actions
         dev = self.device

@@ -24,13 +24,12 @@ from torchrl.objectives import DQNLoss, ValueEstimators
 from uavswarm.config import Fidelity, ModelConfig
 from uavswarm.nets import SeedBatchedMLP
 
-MAP_PLANE = 0  # index of the map plane in the observation
 
-
-def make_optimizer(net: SeedBatchedMLP, model: ModelConfig) -> torch.optim.Optimizer:
-    """Keras' SGD (plain, no momentum) or RMSprop (``rho``, ``epsilon`` outside the root)."""
+def make_optimizer(net: SeedBatchedMLP, model: ModelConfig) -> torch.optim.Optimizer | None:
+    """Keras' RMSprop (``rho``, ``epsilon`` outside the root); ``None`` for Keras' SGD (plain, no
+    momentum), which :class:`PaperLearner` applies itself."""
     if model.optimizer == "sgd":
-        return torch.optim.SGD(net.parameters(), lr=model.lr)
+        return None
     return torch.optim.RMSprop(net.parameters(), lr=model.lr, alpha=model.rmsprop_rho, eps=model.rmsprop_eps)
 
 
@@ -83,64 +82,164 @@ class PaperLearner:
     Works on network rows (seed x network, see :class:`SeedBatchedMLP`): a batch ``[R, K]``
     holds the memory each row trains on.
 
+    The fit's gradients are written out by hand (:meth:`_fit_gradients`), not taken from
+    autograd: at these sizes (60 samples, one 1013-unit layer) autograd's bookkeeping costs as
+    much as the matmuls, and the hand-written pass skips the work that is known to be zero or
+    repeated. The first layer is split into the map plane's inputs and the rest: the map plane
+    is the same in every observation (``map_plane``, the environment's obstacle map), so its
+    part is one row per network; with departure 3 it is zero in the fit, where its weights get
+    no gradient; and the targets' forward pass on the stored states shares its product with
+    the first epoch's.
+
     Args:
         mlp: the networks.
         model: the system's hyperparameters.
         fidelity: the departure switches (1, 2 and 3 act here).
         n_actions: size of the action set.
+        map_plane: the map plane ``[H * W]`` of every observation; ``None`` reads it from each
+            stored observation.
     """
 
-    def __init__(self, mlp: SeedBatchedMLP, model: ModelConfig, fidelity: Fidelity, n_actions: int = 4):
+    def __init__(
+        self,
+        mlp: SeedBatchedMLP,
+        model: ModelConfig,
+        fidelity: Fidelity,
+        n_actions: int = 4,
+        map_plane: torch.Tensor | None = None,
+    ):
         self.mlp = mlp
         self.model = model
         self.fidelity = fidelity
+        self.map_plane = map_plane
         self.optimizer = make_optimizer(mlp, model)
         self.textbook = make_textbook_target(mlp, n_actions, model.gamma) if fidelity.td_target == "max_value" else None
+        self.d_activation = ACTIVATION_GRADIENTS[mlp.activation_name]
+
+    def _split(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(map plane [R, 1 or K, H*W], the other planes [R, K, rest])`` of observations ``[R, K, C, H, W]``."""
+        x = observation.flatten(start_dim=2)
+        m = observation.shape[-2] * observation.shape[-1]
+        maps = x[..., :m] if self.map_plane is None else self.map_plane.to(x).expand(x.shape[0], 1, m)
+        return maps, x[..., m:]
+
+    def _map_term(self, maps: torch.Tensor) -> torch.Tensor:
+        """The first layer's bias plus the map plane's part ``[R, 1 or K, hidden]``."""
+        w, m = self.mlp.weights[0], maps.shape[-1]
+        return torch.baddbmm(self.mlp.biases[0], maps, w[:, :m])
+
+    def _rest_product(self, rest: torch.Tensor) -> torch.Tensor:
+        """The other planes' part of the first layer ``[R, K, hidden]``."""
+        w = self.mlp.weights[0]
+        return torch.bmm(rest, w[:, w.shape[1] - rest.shape[-1] :])
+
+    def _after_first(self, z: torch.Tensor) -> list[torch.Tensor]:
+        """The activations after the first layer's pre-activations ``z``: hidden ones, then the output."""
+        mlp, out = self.mlp, []
+        last = len(mlp.weights) - 1
+        for k in range(1, last + 1):
+            h = ACTIVATIONS_IN_PLACE[mlp.activation_name](z)  # z is not needed again
+            out.append(h)
+            # [R, out, in] @ [R, in, K], transposed back: for the 4-column output layer MKL is
+            # twice as fast this way round
+            z = torch.bmm(mlp.weights[k].transpose(1, 2), h.transpose(1, 2)).transpose(1, 2) + mlp.biases[k]
+        out.append(torch.softmax(z, dim=-1) if mlp.softmax_output else z)
+        return out
 
     @torch.no_grad()
-    def targets(self, batch: TensorDictBase) -> torch.Tensor:
-        """Full regression targets ``[R, K, A]``: current outputs, the taken action's replaced."""
-        current = self.mlp(batch["observation"].flatten(start_dim=2))  # with the map plane
+    def targets(self, batch: TensorDictBase, rest_product: torch.Tensor | None = None) -> torch.Tensor:
+        """Full regression targets ``[R, K, A]``: current outputs, the taken action's replaced.
+
+        ``rest_product`` is the first layer's product of the stored states without the map plane,
+        when already computed."""
+        maps, rest = self._split(batch["observation"])
+        if rest_product is None:
+            rest_product = self._rest_product(rest)
+        current = self._after_first(rest_product + self._map_term(maps))[-1]  # with the map plane
         if self.textbook is not None:
             td_target = self.textbook.value_estimator.value_estimate(batch.clone(False)).squeeze(-1)
         else:
-            next_q = self.mlp(batch["next", "observation"].flatten(start_dim=2))
+            next_maps, next_rest = self._split(batch["next", "observation"])
+            next_q = self._after_first(self._rest_product(next_rest) + self._map_term(next_maps))[-1]
             td_target = batch["next", "reward"].squeeze(-1) + self.model.gamma * next_q.argmax(-1).float()
         return current.scatter(-1, batch["action"].unsqueeze(-1), td_target.unsqueeze(-1))
-
-    def fit_inputs(self, batch: TensorDictBase) -> torch.Tensor:
-        """Training inputs ``[R, K, in]``: with the map plane zeroed (departure 3) or as stored."""
-        obs = batch["observation"]
-        if self.fidelity.train_map_plane == "zeros":
-            obs = obs.clone()
-            obs[:, :, MAP_PLANE] = 0.0
-        return obs.flatten(start_dim=2)
 
     def update(self, batch: TensorDictBase, mask: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
         """Fit on ``batch`` ``[R, K]`` (``mask`` marks real entries); only ``rows`` ``[R]`` change.
 
         Returns each row's loss, averaged over the epochs (Keras' ``history``), as ``[R]``.
         """
-        targets = self.targets(batch)
-        inputs = self.fit_inputs(batch)
-        weight = (mask & rows[:, None]).float()
+        maps, rest = self._split(batch["observation"])
+        train_map = self.fidelity.train_map_plane != "zeros"  # departure 3 zeroes it in the fit
+        weight = (mask & rows[:, None]).to(rest.dtype)
         count = weight.sum(-1).clamp_min(1.0)
-        losses = []
-        for _ in range(self.model.epochs):
-            self.optimizer.zero_grad()
-            per_row = keras_mse(self.mlp(inputs), targets, weight, count)
-            per_row.sum().backward()
-            step_rows(self.optimizer, rows)
-            losses.append(per_row.detach())
+        with torch.no_grad():
+            product = self._rest_product(rest)
+            targets = self.targets(batch, product)
+            losses = []
+            for epoch in range(self.model.epochs):
+                if epoch:
+                    product = self._rest_product(rest)  # the weights have changed
+                bias = self._map_term(maps) if train_map else self.mlp.biases[0]
+                losses.append(self._fit_step(maps if train_map else None, rest, product.add_(bias), targets,
+                                             weight, count, rows))  # fmt: skip
         return torch.stack(losses).mean(0)
+
+    def _fit_step(self, maps, rest, z, targets, weight, count, rows) -> torch.Tensor:
+        """One epoch: Keras' MSE of the outputs from first-layer pre-activations ``z``
+        ``[R, K, hidden]``, back-propagated by hand. ``maps`` is ``None`` where the map plane is
+        zero in the fit (its weights get no gradient). Keras' SGD (``p -= lr * grad``, no state)
+        is applied as each gradient is formed, inside the matmul that forms it; other optimizers
+        get the gradients in ``.grad``, then step the ``rows`` only. (Under SGD the other rows do
+        not move either: their samples weigh 0, so their gradients are exactly 0.) Returns the
+        loss ``[R]``."""
+        mlp = self.mlp
+        acts = self._after_first(z)
+        pred = acts[-1]
+        loss = keras_mse(pred, targets, weight, count)
+        grad = (pred - targets).mul_(((2.0 / pred.shape[-1]) * weight / count[:, None])[..., None])
+        if mlp.softmax_output:
+            grad = pred * (grad - (grad * pred).sum(-1, keepdim=True))
+        for k in range(len(mlp.weights) - 1, 0, -1):
+            h, w = acts[k - 1], mlp.weights[k]
+            below = self.d_activation(torch.bmm(grad, w.transpose(1, 2)), h)  # before w changes
+            self._descend(w, torch.bmm(grad.transpose(1, 2), h).transpose(1, 2))  # [R, in, out]
+            self._descend(mlp.biases[k], grad.sum(1, keepdim=True))
+            grad = below
+        w = mlp.weights[0]
+        total = grad.sum(1, keepdim=True)
+        self._descend_product(w, slice(w.shape[1] - rest.shape[-1], None), rest.transpose(1, 2), grad)
+        if maps is not None:
+            m = slice(0, maps.shape[-1])
+            # one map row for all samples: its gradient is that row times the summed gradient
+            self._descend_product(w, m, maps.transpose(1, 2), total if maps.shape[1] == 1 else grad)
+        self._descend(mlp.biases[0], total)
+        if self.optimizer is not None:
+            step_rows(self.optimizer, rows)
+        return loss
+
+    def _descend(self, p: torch.Tensor, grad: torch.Tensor) -> None:
+        if self.optimizer is None:
+            p.sub_(grad, alpha=self.model.lr)
+        else:
+            _grad_of(p).copy_(grad)
+
+    def _descend_product(self, p: torch.Tensor, inputs: slice, a: torch.Tensor, b: torch.Tensor) -> None:
+        """The step for ``p[:, inputs]`` with the gradient ``a @ b``."""
+        if self.optimizer is None:
+            p[:, inputs].baddbmm_(a, b, alpha=-self.model.lr)
+        else:
+            _grad_of(p)[:, inputs].baddbmm_(a, b, beta=0.0)
 
     def recreate(self, rows: torch.Tensor) -> None:
         """Create the networks in ``rows`` afresh (departure 6, global mode)."""
         self.mlp.reinitialise(rows)
-        forget_rows(self.optimizer, rows)
+        if self.optimizer is not None:
+            forget_rows(self.optimizer, rows)
 
     def multiply_adds(self, batch_size: int) -> int:
-        """Multiply-adds of one update of one row on ``batch_size`` transitions.
+        """Multiply-adds of one update of one row on ``batch_size`` transitions, as a dense
+        implementation performs it (the work the speed figures are measured against).
 
         Two forward passes make the targets; each epoch is a forward pass and a backward pass
         (weight gradients of every layer, input gradients of all but the first).
@@ -149,6 +248,23 @@ class PaperLearner:
         forward = sum(a * b for a, b in layers)
         backward = forward + sum(a * b for a, b in layers[1:])
         return batch_size * (2 * forward + self.model.epochs * (forward + backward))
+
+
+def _grad_of(p: torch.Tensor) -> torch.Tensor:
+    """``p.grad``, allocated (zero) on first use and then reused: parts never written stay zero."""
+    if p.grad is None:
+        p.grad = torch.zeros_like(p)
+    return p.grad
+
+
+ACTIVATIONS_IN_PLACE = {"relu": torch.relu_, "tanh": torch.tanh_, "linear": lambda z: z}
+
+ACTIVATION_GRADIENTS = {
+    # the gradient through the activation, from its output h
+    "relu": lambda grad, h: torch.ops.aten.threshold_backward(grad, h, 0.0),  # far faster than a bool mask here
+    "tanh": lambda grad, h: grad * (1 - h * h),
+    "linear": lambda grad, h: grad,
+}
 
 
 def keras_mse(pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor, count: torch.Tensor) -> torch.Tensor:

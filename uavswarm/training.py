@@ -227,7 +227,7 @@ def build(cfg: TrainConfig, out_dir: Path) -> Parts:
     env = make_env(cfg, per_uav_steps=cfg.mode == "global")
     qnet = make_networks(cfg, env)
     policy, explorer = make_policy(cfg, qnet, env)
-    learner = PaperLearner(qnet.mlp, cfg.model, cfg.fidelity, N_ACTIONS)
+    learner = PaperLearner(qnet.mlp, cfg.model, cfg.fidelity, N_ACTIONS, map_plane=env.map_plane)
     memories = make_memories(cfg, env)
     collector = Collector(
         env, policy, frames_per_batch=len(cfg.seeds), total_frames=-1, auto_register_policy_transforms=False
