@@ -77,6 +77,32 @@ def test_a_command_line_value_narrows_the_sweep():
     )
 
 
+BUDGET_KEYS = ("frames", "envs_per_seed", "epsilon_fraction", "epsilon_end", "imitation")
+
+
+def test_dqn_sweep_gives_each_case_its_budget():
+    defaults = OmegaConf.load(CONF / "model" / "dqn.yaml")
+    table = OmegaConf.load(CONF / "sweep" / "dqn.yaml").budget
+    jobs = sweep_jobs("dqn")
+    assert len(jobs) == 25
+    seen = set()
+    for job in jobs:
+        cfg = compose_full([*job, "+sweep=dqn"])
+        case = f"{cfg.map.name}_{cfg.uavs}uav_{cfg.mode.name}"
+        seen.add(case)
+        want = {key: table.get(case, {}).get(key, defaults[key]) for key in BUDGET_KEYS}
+        model = OmegaConf.to_container(cfg.model, resolve=True)
+        assert model["name"] == "dqn" and list(cfg.seeds) == [0, 1, 2, 3, 4]
+        assert {key: model[key] for key in BUDGET_KEYS} == want, case
+    assert set(table) <= seen  # every budget names a case of the sweep
+    for case, budget in table.items():
+        assert set(budget) <= set(BUDGET_KEYS) and "frames" in budget, case
+        assert any(budget[key] != defaults[key] for key in budget), case  # an entry changes something
+    # a value on the command line still wins
+    cfg = compose_full(["+sweep=dqn", "map=9x9", "+sweep/swarm=3uav_global", "model.frames=50"])
+    assert OmegaConf.to_container(cfg.model, resolve=True)["frames"] == 50
+
+
 @pytest.mark.skipif(not has("hydra_plugins.hydra_submitit_launcher"), reason="hydra-submitit-launcher not installed")
 def test_slurm_launcher_config():
     launcher = compose_full(["+sweep=paper", "hydra/launcher=slurm", "hydra.launcher.partition=cpu"]).hydra.launcher

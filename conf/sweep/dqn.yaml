@@ -9,6 +9,30 @@ defaults:
 seeds: [0, 1, 2, 3, 4]
 threads: 1          # one torch thread per job: the launcher runs one job per core
 progress: false
+# The training budget of each case, <map>_<n>uav_<mode>: cycles (model.frames), environments per
+# seed (model.envs_per_seed) and, where they were measured better, a longer exploration schedule
+# (model.epsilon_fraction, model.epsilon_end) and a lighter imitation loss (model.imitation).
+# Cases not listed, and keys a case does not give, use the model's defaults (3,000 cycles, 16
+# environments, epsilon 0.5 -> 0.2 over half the budget, imitation 1). The larger maps need more
+# search; each budget is sized to train in under 10 minutes with two jobs at a time on the 2-core
+# machine (README, "Beyond the paper").
+budget:
+  8x8_1uav_local: {frames: 6000, envs_per_seed: 16}
+  8x8_2uav_local: {frames: 6000, envs_per_seed: 48}
+  8x8_2uav_global: {frames: 6000, envs_per_seed: 16}
+  8x8_3uav_local: {frames: 3500, envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3}
+  8x8_3uav_global: {frames: 8000, envs_per_seed: 48}
+  9x9_1uav_local: {frames: 8000, envs_per_seed: 48}
+  9x9_2uav_local: {frames: 4500, envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3}
+  9x9_2uav_global: {frames: 8000, envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3, imitation: 0.25}
+  9x9_3uav_local: {frames: 3000, envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3}
+  9x9_3uav_global: {frames: 6000, envs_per_seed: 48}
+model:
+  frames: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.frames,3000}
+  envs_per_seed: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.envs_per_seed,16}
+  epsilon_fraction: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.epsilon_fraction,0.5}
+  epsilon_end: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.epsilon_end,0.2}
+  imitation: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.imitation,1.0}
 hydra:
   sweep:
     dir: outputs/dqn
