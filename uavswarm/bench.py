@@ -10,6 +10,7 @@ import argparse
 import statistics
 import time
 from collections.abc import Callable
+from functools import partial
 
 import torch
 
@@ -98,11 +99,11 @@ def bench_train(args: argparse.Namespace) -> None:
     from uavswarm.training import build, loop
 
     S, n, memory = 5, 3, 60
-    warm_cycles, timed_cycles = memory + 2, 40
+    warm_cycles, timed_cycles, blocks = memory + 2, 40, 5
     ceiling = matmul_ceiling(S, memory, 3 * 81, 1013)
     print(
         f"[train] model=proposed map=9x9 uavs={n} S={S} threads={torch.get_num_threads()} device=cpu "
-        f"timed: median of 5 blocks of {timed_cycles} cycles"
+        f"timed: median of {blocks} blocks of {timed_cycles} cycles"
     )
     print(f"[train] matmul ceiling [S,{memory},243]@[S,243,1013]: {ceiling:.1f} GFLOP/s")
     for mode in ("local", "global"):
@@ -112,8 +113,7 @@ def bench_train(args: argparse.Namespace) -> None:
             per_cycle = n if mode == "global" else 1  # env steps per cycle
             loop(cfg, parts, max_steps=warm_cycles * per_cycle)  # fill every memory: updates below are full-size
             # one block is a fraction of a second: its median over blocks, as for the ceiling
-            steps = timed_cycles * per_cycle
-            seconds = median_seconds(lambda cfg=cfg, parts=parts, steps=steps: loop(cfg, parts, max_steps=steps))
+            seconds = median_seconds(partial(loop, cfg, parts, max_steps=timed_cycles * per_cycle), blocks)
             parts.collector.shutdown()
         updates = timed_cycles * n * S  # one update per agent-action
         flops = 2 * parts.learner.multiply_adds(memory) * updates
