@@ -9,7 +9,7 @@ import sys
 import pytest
 from test_report import ROOT, write_plan, write_run
 
-from uavswarm.compare import comparison_markdown, comparison_records
+from uavswarm.analysis.compare import comparison_markdown, comparison_records
 
 ENV = {**os.environ, "RL_WARNINGS": "0", "PYTHONWARNINGS": "ignore"}
 

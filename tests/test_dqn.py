@@ -4,11 +4,11 @@ a covering greedy policy on a small map."""
 import pytest
 import torch
 
+from uavswarm.algorithms.dqn.algorithm import DQNLearner, clip_per_row, episode_limit, epsilon_at, train_dqn
 from uavswarm.config import DQNConfig
-from uavswarm.dqn import DQNLearner, clip_per_row, episode_limit, epsilon_at, train_dqn
 from uavswarm.errors import UavswarmError
-from uavswarm.nets import SeedBatchedMLP, SwarmQNetwork
-from uavswarm.replay import replay
+from uavswarm.rl.nets import SeedBatchedMLP, SwarmQNetwork
+from uavswarm.task.replay import replay
 
 from conftest import make_config
 

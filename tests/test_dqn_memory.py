@@ -6,7 +6,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from uavswarm.dqn_memory import EpisodeMemories, discounted_returns
+from uavswarm.algorithms.dqn.memory import EpisodeMemories, discounted_returns
 
 OBS = (1, 2, 2)
 

@@ -7,8 +7,8 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
-from uavswarm.env import CoverageEnv
-from uavswarm.maps import PAPER_MAPS, load_map
+from uavswarm.task.env import CoverageEnv
+from uavswarm.task.maps import PAPER_MAPS, load_map
 
 NEW, REV, INV = 29.40, -31.66, -45.44
 N, E, S_, W = 0, 1, 2, 3

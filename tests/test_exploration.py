@@ -5,7 +5,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from uavswarm.exploration import PerSeedEGreedy
+from uavswarm.rl.exploration import PerSeedEGreedy
 
 
 def greedy_td(S, n, action=2):

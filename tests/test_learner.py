@@ -6,9 +6,9 @@ import torch
 from tensordict import TensorDict
 from torch import nn
 
+from uavswarm.algorithms.paper.learner import PaperLearner, keras_mse, step_rows
 from uavswarm.config import Fidelity, ModelConfig
-from uavswarm.learner import PaperLearner, keras_mse, step_rows
-from uavswarm.nets import SeedBatchedMLP
+from uavswarm.rl.nets import SeedBatchedMLP
 
 C, H, W = 3, 2, 2
 IN = C * H * W

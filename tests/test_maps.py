@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from uavswarm.errors import MapError
-from uavswarm.maps import PAPER_MAPS, load_map, make_map, map_from_config, parse_grid
+from uavswarm.task.maps import PAPER_MAPS, load_map, make_map, map_from_config, parse_grid
 
 
 @pytest.mark.parametrize(("name", "free"), [("5x5", 21), ("6x6", 28), ("7x7", 39), ("8x8", 48), ("9x9", 60)])

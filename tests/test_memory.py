@@ -3,7 +3,7 @@
 import torch
 from tensordict import TensorDict
 
-from uavswarm.memory import SwarmMemories
+from uavswarm.rl.buffers import SwarmMemories
 
 
 def transitions(S, tag, obs_shape=(1, 2, 2)):

@@ -4,7 +4,7 @@ import math
 
 import torch
 
-from uavswarm.nets import EgocentricView, SeedBatchedMLP, SwarmQNetwork, load_swarm, save_swarm
+from uavswarm.rl.nets import EgocentricView, SeedBatchedMLP, SwarmQNetwork, load_swarm, save_swarm
 
 
 def test_keras_default_initialisation():

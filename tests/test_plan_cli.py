@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from uavswarm.planners import load_plans
-from uavswarm.replay import replay
+from uavswarm.task.replay import replay
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "RL_WARNINGS": "0", "PYTHONWARNINGS": "ignore"}

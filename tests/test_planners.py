@@ -10,11 +10,11 @@ from collections import deque
 import pytest
 
 from uavswarm.errors import MapError, UavswarmError
-from uavswarm.maps import PAPER_MAPS, Map, load_map, make_map
 from uavswarm.planners import OBJECTIVES, PLANNERS, load_plans, make_plan, read_plan, write_plan
 from uavswarm.planners.bounds import Bounds
 from uavswarm.planners.grid import Grid
-from uavswarm.replay import replay
+from uavswarm.task.maps import PAPER_MAPS, Map, load_map, make_map
+from uavswarm.task.replay import replay
 
 HAS_ORTOOLS = importlib.util.find_spec("ortools") is not None
 needs_ortools = pytest.mark.skipif(not HAS_ORTOOLS, reason="OR-Tools not installed (pip install 'uavswarm[exact]')")

@@ -3,8 +3,8 @@
 import pytest
 
 from uavswarm.errors import UavswarmError
-from uavswarm.maps import make_map
-from uavswarm.replay import replay
+from uavswarm.task.maps import make_map
+from uavswarm.task.replay import replay
 
 
 def test_replay_counts_actions_up_to_the_completing_one():

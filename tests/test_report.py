@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 from scipy import stats as sps
 
-from uavswarm.maps import load_map
-from uavswarm.report import make_report
-from uavswarm.sweep import Plan, Run, paper_grid
-from uavswarm.table import build_rows, planner_yardsticks
+from uavswarm.analysis.report import make_report
+from uavswarm.analysis.sweep import Plan, Run, paper_grid
+from uavswarm.analysis.table import build_rows, planner_yardsticks
+from uavswarm.task.maps import load_map
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "RL_WARNINGS": "0", "PYTHONWARNINGS": "ignore"}

@@ -5,7 +5,7 @@ import math
 import pytest
 from scipy import stats as sps
 
-from uavswarm.stats import ALPHA, kruskal_wallis, shapiro_wilk, tukey_hsd
+from uavswarm.analysis.stats import ALPHA, kruskal_wallis, shapiro_wilk, tukey_hsd
 
 
 def test_shapiro_matches_scipy_and_refuses_degenerate_samples():

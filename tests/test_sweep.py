@@ -17,7 +17,7 @@ from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
-from uavswarm.sweep import JobKey, paper_grid
+from uavswarm.analysis.sweep import JobKey, paper_grid
 
 ROOT = Path(__file__).resolve().parent.parent
 CONF = ROOT / "conf"

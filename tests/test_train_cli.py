@@ -65,7 +65,7 @@ def test_tiny_dqn_run_logs_greedy_evaluations(tmp_path):
     acc.Reload()
     assert [e.step for e in acc.Scalars("eval/total_actions")] == [60, 120]
     assert len(acc.Scalars("eval/coverage")) == 2 and "train/total_actions" in acc.Tags()["scalars"]
-    from uavswarm.nets import load_swarm
+    from uavswarm.rl.nets import load_swarm
 
     qnet, meta = load_swarm(out / "networks.pt")
     assert meta["view"] == [5, 5] and meta["identity"] and qnet.mlp.sizes[0] == 3 * 9 * 9 + 2

@@ -4,11 +4,11 @@ schema with replayable plans, and the wiring of the loop-level fidelity switches
 import pytest
 import torch
 
-from uavswarm import training
-from uavswarm.learner import PaperLearner
-from uavswarm.nets import load_swarm
-from uavswarm.replay import replay
+from uavswarm.algorithms.paper.learner import PaperLearner
 from uavswarm.results import read_results
+from uavswarm.rl import experiment as training
+from uavswarm.rl.nets import load_swarm
+from uavswarm.task.replay import replay
 
 from conftest import make_config
 

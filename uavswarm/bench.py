@@ -14,8 +14,8 @@ from functools import partial
 
 import torch
 
-from uavswarm.env import CoverageEnv
-from uavswarm.maps import load_map
+from uavswarm.task.env import CoverageEnv
+from uavswarm.task.maps import load_map
 
 BENCHMARKS: dict[str, Callable[[argparse.Namespace], None]] = {}
 
@@ -64,7 +64,7 @@ def bench_env(args: argparse.Namespace) -> None:
 def paper_config(mode: str, seeds: list[int], map_name: str = "9x9", n_uavs: int = 3):
     """The proposed system with the authors' fidelity, budgets large enough that no seed stops."""
     from uavswarm.config import Fidelity, ModelConfig, TrainConfig
-    from uavswarm.maps import load_map
+    from uavswarm.task.maps import load_map
 
     return TrainConfig(
         layout=load_map(map_name, n_uavs),
@@ -91,12 +91,12 @@ def bench_train(args: argparse.Namespace) -> None:
     """Agent-actions per second, each with its training update (proposed, 9x9, 3 UAVs, S=5).
 
     GFLOP/s counts the work of a dense implementation of the update
-    (:meth:`~uavswarm.learner.PaperLearner.multiply_adds`, about 90 million multiply-adds on
+    (:meth:`~uavswarm.algorithms.paper.learner.PaperLearner.multiply_adds`, about 90 million multiply-adds on
     9x9); the learner skips the part of it known to be zero or repeated, so it executes less.
     """
     import tempfile
 
-    from uavswarm.training import build, loop
+    from uavswarm.rl.experiment import build, loop
 
     S, n, memory = 5, 3, 60
     warm_cycles, timed_cycles, blocks = memory + 2, 40, 5

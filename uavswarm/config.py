@@ -14,7 +14,7 @@ from typing import Any
 import torch
 
 from uavswarm.errors import UavswarmError
-from uavswarm.maps import Map, map_from_config
+from uavswarm.task.maps import Map, map_from_config
 
 # Every departure of the authors' code from textbook Q-learning (PAPER.md), first value = the
 # authors' behaviour (the default), second = the textbook (or as-described) alternative.

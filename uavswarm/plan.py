@@ -17,8 +17,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from uavswarm.cli import guard
 from uavswarm.errors import UavswarmError, exit_on_user_error
-from uavswarm.maps import map_from_config
 from uavswarm.planners import Plan, make_plan, write_plan
+from uavswarm.task.maps import map_from_config
 
 GROUPS = ["map", "planner"]
 FIGURE_FILE = "plan.png"
@@ -70,7 +70,7 @@ def write_figure(path: Path, plan: Plan) -> None:
     """``plan.png``: the map with each UAV's path in its own colour (written atomically)."""
     # The plotting module brings in torch (through the environment's move table): load it only
     # once a plan exists.
-    from uavswarm.plots import paths_figure, save_figure
+    from uavswarm.task.plots import paths_figure, save_figure
 
     proof = "optimal" if plan.optimal else f"bound {plan.bound}"
     title = f"{plan.planner}: {plan.total_actions} actions\n{plan.objective} {plan.value} ({proof})"

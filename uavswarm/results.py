@@ -10,7 +10,7 @@
  "summary": {"best_total_actions": {"mean", "std", "n"}, "eval_total_actions": {...}}}
 ```
 
-``actions[i]`` lists UAV ``i``'s action codes in cycle order (see :mod:`uavswarm.replay`).
+``actions[i]`` lists UAV ``i``'s action codes in cycle order (see :mod:`uavswarm.task.replay`).
 ``std`` is the sample standard deviation (``n - 1`` in the denominator), null below two values.
 ``eval_total_actions`` summarises the greedy rollouts that covered the map.
 """

@@ -36,9 +36,9 @@ def main(cfg: DictConfig) -> float | None:
         return read_results(out_dir)["summary"]["best_total_actions"]["mean"]
     # torch and torchrl load only for a valid config
     if isinstance(config.model, DQNConfig):
-        from uavswarm.dqn import train_dqn as train
+        from uavswarm.algorithms.dqn.algorithm import train_dqn as train
     else:
-        from uavswarm.training import train
+        from uavswarm.rl.experiment import train
     started = time.perf_counter()
     results = train(config, out_dir)
     # wall-clock time stays out of results.json, which the same command reproduces exactly

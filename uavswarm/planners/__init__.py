@@ -2,7 +2,7 @@
 judged by the paper's metric (total actions in lock-step cycles).
 
 ```python
-from uavswarm.maps import load_map
+from uavswarm.task.maps import load_map
 from uavswarm.planners import make_plan
 
 plan = make_plan(load_map("9x9", n_uavs=3), "optimal")  # or greedy, partition, boustrophedon

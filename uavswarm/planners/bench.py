@@ -13,8 +13,8 @@ import time
 from importlib import metadata
 
 from uavswarm.errors import UavswarmError
-from uavswarm.maps import PAPER_MAPS, load_map
 from uavswarm.planners.core import PLANNERS, make_plan
+from uavswarm.task.maps import PAPER_MAPS, load_map
 
 UAVS = (1, 2, 3)
 DEFAULT_TIME_LIMIT = 600.0

@@ -7,7 +7,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from uavswarm.errors import UavswarmError
-from uavswarm.maps import Map
 from uavswarm.planners.bounds import Bounds
 from uavswarm.planners.boustrophedon import boustrophedon
 from uavswarm.planners.flight import OBJECTIVES, Walk, fly, objective_value
@@ -15,6 +14,7 @@ from uavswarm.planners.greedy import greedy
 from uavswarm.planners.grid import Grid
 from uavswarm.planners.optimal import optimal
 from uavswarm.planners.partition import partition
+from uavswarm.task.maps import Map
 
 
 @dataclass(frozen=True)
@@ -25,7 +25,7 @@ class Plan:
         map: the map, its starts giving the number of UAVs.
         planner: the planner's name.
         objective: the figure ``optimal`` and ``bound`` refer to (one of ``OBJECTIVES``).
-        actions: one list of action codes per UAV (``uavswarm.replay`` format).
+        actions: one list of action codes per UAV (``uavswarm.task.replay`` format).
         total_actions: the paper's metric.
         cycles: lock-step cycles, the last possibly partial (the makespan).
         sum_path_lengths: per UAV the actions up to its last move onto a new cell, summed.
@@ -76,7 +76,7 @@ def make_plan(
     """Plan complete coverage of ``layout`` with one UAV per start.
 
     Args:
-        layout: a validated map (``uavswarm.maps``).
+        layout: a validated map (``uavswarm.task.maps``).
         planner: ``optimal``, ``greedy``, ``partition`` or ``boustrophedon``.
         objective: what ``optimal`` minimises and ``bound`` refers to: ``total_actions`` (the
             paper's metric), ``makespan`` (cycles) or ``sum_of_lengths`` (UAVs may stop early).

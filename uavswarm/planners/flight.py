@@ -1,7 +1,7 @@
 """Flying planned walks in lock-step: the paper's action lists and figures.
 
 A planner proposes one walk per UAV (a list of cell indices from its start, each adjacent to the
-one before). :func:`fly` turns the walks into what :class:`~uavswarm.env.CoverageEnv` would do
+one before). :func:`fly` turns the walks into what :class:`~uavswarm.task.env.CoverageEnv` would do
 with them: cycles in which UAV 0, 1, ..., n-1 each take one action, ending at the single action
 that completes coverage. The paper's action set has no hover, so a UAV whose walk is over keeps
 moving: it steps to an already visited neighbour (back and forth), which never changes coverage.
@@ -29,7 +29,7 @@ class Flight:
     """What a set of walks does when flown in lock-step.
 
     Attributes:
-        actions: one list of action codes per UAV in cycle order (``uavswarm.replay`` format).
+        actions: one list of action codes per UAV in cycle order (``uavswarm.task.replay`` format).
         total_actions: the paper's metric, every UAV's actions up to the completing one.
         cycles: cycles begun, the last one possibly partial.
         sum_path_lengths: sum over UAVs of the actions up to and including the UAV's last move

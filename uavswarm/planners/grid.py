@@ -13,7 +13,7 @@ from collections.abc import Callable
 from functools import lru_cache
 
 from uavswarm.errors import MapError
-from uavswarm.maps import Cell, Map
+from uavswarm.task.maps import Cell, Map
 
 # Row and column offsets of the paper's actions, in action-code order (0 north ... 3 west); the
 # environment's table would bring in torch, which planners do not need.

@@ -8,7 +8,7 @@
 
 ``optimal`` and ``bound`` refer to ``objective`` (``total_actions``, ``makespan`` for cycles, or
 ``sum_of_lengths`` for ``sum_path_lengths``); ``actions`` is the format replayed by
-:func:`uavswarm.replay.replay`. :class:`~uavswarm.planners.core.Plan` documents every figure.
+:func:`uavswarm.task.replay.replay`. :class:`~uavswarm.planners.core.Plan` documents every figure.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import json
 from pathlib import Path
 
 from uavswarm.errors import UavswarmError
-from uavswarm.maps import make_map
 from uavswarm.planners.core import Plan
 from uavswarm.results import write_json_atomic
+from uavswarm.task.maps import make_map
 
 PLAN_FILE = "plan.json"
 FIGURES = ("total_actions", "cycles", "sum_path_lengths", "invalid_actions", "covered", "optimal", "bound", "seconds")

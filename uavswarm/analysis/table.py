@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from uavswarm.analysis.sweep import JobKey, Plan, Run, sort_key
 from uavswarm.errors import UavswarmError
-from uavswarm.maps import Map
 from uavswarm.results import mean_std
-from uavswarm.sweep import JobKey, Plan, Run, sort_key
+from uavswarm.task.maps import Map
 
 # the exact planner of ``python -m uavswarm.plan`` (conf/planner/optimal.yaml): its plans give the
 # optimum; every other planner is a heuristic, the yardstick a learned policy should at least match

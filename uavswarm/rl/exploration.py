@@ -14,7 +14,7 @@ from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule
 
-from uavswarm.nets import derive_seed
+from uavswarm.seeding import EXPLORATION, derive_seed
 
 
 class PerSeedEGreedy(EGreedyModule):
@@ -58,7 +58,7 @@ class PerSeedEGreedy(EGreedyModule):
         self.prefer_key = prefer_key
         rows = len(seeds) * envs_per_seed
         self.register_buffer("eps", torch.full((rows,), float(epsilon), dtype=torch.float64))  # [S * E]
-        self.generators = [torch.Generator().manual_seed(derive_seed(s, 2)) for s in seeds]
+        self.generators = [torch.Generator().manual_seed(derive_seed(s, EXPLORATION)) for s in seeds]
 
     def end_episode(self, rows: torch.Tensor) -> None:
         """Decay the epsilon of the rows whose episode just ended (``rows`` ``[S * E]`` bool)."""

@@ -1,6 +1,6 @@
 """The report's figures: box plots of best total actions, learning curves and best paths.
 
-Every function takes the table's :class:`~uavswarm.table.Row` objects (and the planners'
+Every function takes the table's :class:`~uavswarm.analysis.table.Row` objects (and the planners'
 yardsticks), writes one PNG and returns its path.
 """
 
@@ -16,8 +16,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from uavswarm.plots import paths_figure, save_figure
-from uavswarm.table import Row, Yardstick
+from uavswarm.analysis.table import Row, Yardstick
+from uavswarm.task.plots import paths_figure, save_figure
 
 MODEL_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 MODE_STYLES = {"local": "-", "global": "--"}

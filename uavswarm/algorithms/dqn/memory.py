@@ -9,7 +9,7 @@ deterministic, so that return is achieved by some policy and bounds ``Q*(s, a)``
 after a truncated episode the bound is ``-inf``, as the flight that would have followed is unknown.
 
 Each seed also keeps its best covering episode (the fewest total actions so far), whose moves
-the network is taught to prefer (self-imitation, :class:`uavswarm.dqn.DQNLearner`).
+the network is taught to prefer (self-imitation, :class:`uavswarm.algorithms.dqn.algorithm.DQNLearner`).
 
 Every memory is a TorchRL ``ReplayBuffer`` over a ``LazyTensorStorage`` with a
 ``RoundRobinWriter``, sampled from its own stream, so no seed depends on the others.
@@ -20,8 +20,8 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-from uavswarm.memory import make_fifo
-from uavswarm.nets import derive_seed
+from uavswarm.rl.buffers import make_fifo
+from uavswarm.seeding import BEST_EPISODE_SAMPLING, MEMORY_SAMPLING, derive_seed
 
 NO_BOUND = float("-inf")
 
@@ -74,10 +74,10 @@ class EpisodeMemories:
         n_memories = 1 if collective else n_uavs
         self.best_total = [None] * self.n_seeds  # total actions of each seed's best covering episode
         self.best: list[list[torch.Tensor | None]] = [[None] * n_memories for _ in seeds]  # its rows per memory
-        self.best_generators = [torch.Generator().manual_seed(derive_seed(s, 4)) for s in seeds]
+        self.best_generators = [torch.Generator().manual_seed(derive_seed(s, BEST_EPISODE_SAMPLING)) for s in seeds]
         self.buffers = [
             [
-                make_fifo(capacity, device, torch.Generator().manual_seed(derive_seed(s, 3, m)))
+                make_fifo(capacity, device, torch.Generator().manual_seed(derive_seed(s, MEMORY_SAMPLING, m)))
                 for m in range(n_memories)
             ]
             for s in seeds

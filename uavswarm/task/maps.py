@@ -18,7 +18,7 @@ import yaml
 
 from uavswarm.errors import MapError
 
-MAP_CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf" / "map"
+MAP_CONFIG_DIR = Path(__file__).resolve().parents[2] / "conf" / "map"
 PAPER_MAPS = ("5x5", "6x6", "7x7", "8x8", "9x9")
 
 # Row and column offsets of the actions: 0 north (row-1), 1 east, 2 south, 3 west, 4 hover.

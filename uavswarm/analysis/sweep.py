@@ -20,8 +20,8 @@ from typing import Any, NamedTuple
 
 import yaml
 
-from uavswarm.maps import PAPER_MAPS
 from uavswarm.results import RESULTS_FILE
+from uavswarm.task.maps import PAPER_MAPS
 
 PAPER_UAVS = (1, 2, 3)
 MODES = ("local", "global")

@@ -16,7 +16,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyTensorStorage, ReplayBuffer, RoundRobinWriter
 
-from uavswarm.nets import derive_seed
+from uavswarm.seeding import MEMORY_SAMPLING, derive_seed
 
 
 def make_fifo(
@@ -60,7 +60,7 @@ class SwarmMemories:
         n_memories = 1 if collective else n_uavs
         self.buffers = [
             [
-                make_fifo(capacity, device, torch.Generator().manual_seed(derive_seed(s, 3, m)))
+                make_fifo(capacity, device, torch.Generator().manual_seed(derive_seed(s, MEMORY_SAMPLING, m)))
                 for m in range(n_memories)
             ]
             for s in seeds

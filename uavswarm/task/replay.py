@@ -1,4 +1,4 @@
-"""Replaying recorded flight plans in :class:`~uavswarm.env.CoverageEnv`.
+"""Replaying recorded flight plans in :class:`~uavswarm.task.env.CoverageEnv`.
 
 A plan is one list of action codes per UAV in cycle order, as stored in ``results.json`` and
 ``plan.json``: ``actions[i][k]`` is UAV ``i``'s action in cycle ``k``. Only actions actually taken
@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import torch
 
-from uavswarm.env import CoverageEnv
 from uavswarm.errors import UavswarmError
-from uavswarm.maps import Map
+from uavswarm.task.env import CoverageEnv
+from uavswarm.task.maps import Map
 
 
 @dataclass(frozen=True)

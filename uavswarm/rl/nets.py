@@ -10,16 +10,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import numpy as np
 import torch
 from torch import nn
 
+from uavswarm.seeding import NETWORK_INIT, derive_seed
+
 ACTIVATIONS = {"relu": torch.relu, "linear": lambda x: x, "tanh": torch.tanh}
-
-
-def derive_seed(seed: int, *tags: int) -> int:
-    """A seed for the random stream ``(seed, *tags)``; independent of which other seeds run."""
-    return int(np.random.SeedSequence([seed, *tags]).generate_state(1)[0])
 
 
 class SeedBatchedMLP(nn.Module):
@@ -58,7 +54,9 @@ class SeedBatchedMLP(nn.Module):
         )  # each [R, in, out]
         self.biases = nn.ParameterList(nn.Parameter(torch.empty(R, 1, b)) for b in self.sizes[1:])  # [R, 1, out]
         self.generators = [
-            torch.Generator().manual_seed(derive_seed(s, 1, m)) for s in self.seeds for m in range(nets_per_seed)
+            torch.Generator().manual_seed(derive_seed(s, NETWORK_INIT, m))
+            for s in self.seeds
+            for m in range(nets_per_seed)
         ]
         self.reinitialise(torch.ones(R, dtype=torch.bool))
 

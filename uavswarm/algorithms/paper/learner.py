@@ -22,7 +22,7 @@ from torchrl.modules import QValueActor
 from torchrl.objectives import DQNLoss, ValueEstimators
 
 from uavswarm.config import Fidelity, ModelConfig
-from uavswarm.nets import SeedBatchedMLP
+from uavswarm.rl.nets import SeedBatchedMLP
 
 
 def make_optimizer(net: SeedBatchedMLP, model: ModelConfig) -> torch.optim.Optimizer | None:

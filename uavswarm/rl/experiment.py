@@ -25,14 +25,14 @@ from torchrl.modules import QValueActor
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
+from uavswarm.algorithms.paper.learner import PaperLearner
 from uavswarm.config import DQNConfig, TrainConfig
-from uavswarm.env import CoverageEnv
-from uavswarm.exploration import PerSeedEGreedy
-from uavswarm.learner import PaperLearner
-from uavswarm.memory import SwarmMemories
-from uavswarm.nets import EgocentricView, SeedBatchedMLP, SwarmQNetwork, save_swarm
-from uavswarm.plots import paths_figure, save_figure
 from uavswarm.results import best_episode, make_results, write_results
+from uavswarm.rl.buffers import SwarmMemories
+from uavswarm.rl.exploration import PerSeedEGreedy
+from uavswarm.rl.nets import EgocentricView, SeedBatchedMLP, SwarmQNetwork, save_swarm
+from uavswarm.task.env import CoverageEnv
+from uavswarm.task.plots import paths_figure, save_figure
 
 N_ACTIONS = 4
 

@@ -47,7 +47,7 @@ from torchrl.data import Binary, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from uavswarm.errors import UavswarmError
-from uavswarm.maps import MOVES, make_map
+from uavswarm.task.maps import MOVES, make_map
 
 NEW_CELL_REWARD = 29.40
 REVISIT_REWARD = -31.66

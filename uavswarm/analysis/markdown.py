@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from uavswarm.analysis.stats import ALPHA
+from uavswarm.analysis.sweep import JobKey, Scan, paper_grid
+from uavswarm.analysis.table import Row, Yardstick, config_label, metric_values
 from uavswarm.results import mean_std
-from uavswarm.stats import ALPHA
-from uavswarm.sweep import JobKey, Scan, paper_grid
-from uavswarm.table import Row, Yardstick, config_label, metric_values
 
 
 def _fmt(value: float | None, digits: int = 1) -> str:

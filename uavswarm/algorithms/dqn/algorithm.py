@@ -3,7 +3,7 @@
 The system (every part a documented option of ``conf/model/dqn.yaml``): TorchRL's ``DQNLoss``
 with a TD(0) value estimator (``r + gamma * max_a Q'(s', a)``, nothing after coverage) whose
 target is raised to the return that actually followed the transition when that is higher
-(``return_bound``, see :mod:`uavswarm.dqn_memory`), Double DQN, Huber loss, a target network
+(``return_bound``, see :mod:`uavswarm.algorithms.dqn.memory`), Double DQN, Huber loss, a target network
 moved by TorchRL's ``SoftUpdate``, Adam, large FIFO replay memories, invalid moves masked when
 acting, exploring and in the target's max, a fourth observation plane marking the observing UAV,
 a reward that matches the metric (a cost per action, a bonus per newly covered cell), shared by
@@ -30,10 +30,9 @@ from torchrl.objectives import DQNLoss, SoftUpdate, ValueEstimators
 from torchrl.objectives.value import TD0Estimator
 from tqdm import tqdm
 
+from uavswarm.algorithms.dqn.memory import EpisodeMemories
 from uavswarm.config import DQNConfig, TrainConfig
-from uavswarm.dqn_memory import EpisodeMemories
-from uavswarm.nets import SwarmQNetwork
-from uavswarm.training import (
+from uavswarm.rl.experiment import (
     N_ACTIONS,
     EpisodeBook,
     finish_run,
@@ -44,6 +43,7 @@ from uavswarm.training import (
     make_networks,
     make_policy,
 )
+from uavswarm.rl.nets import SwarmQNetwork
 
 
 class LowerBoundTD0(TD0Estimator):

@@ -1,0 +1,117 @@
+"""The DQN against the optimum and the paper's system (``python -m uavswarm.compare``).
+
+Reads the ``model=dqn`` runs and the planners' ``plan.json`` files under ``DQN_DIR`` (a
+``make dqn-table`` sweep) and, with ``--paper``, the proposed system's runs of a paper sweep,
+and writes ``comparison.csv`` and ``comparison.md`` into ``DQN_DIR``: per map, swarm size and
+mode the proven optimum, the reproduced paper system (best training episode and greedy policy,
+means over seeds), the DQN's greedy policy (mean over the seeds that cover, and how many do), its
+ratio to the optimum (only when every seed covers) and the DQN's training time.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from uavswarm.analysis.sweep import scan
+from uavswarm.analysis.table import Row, build_rows, planner_yardsticks
+from uavswarm.errors import UavswarmError
+from uavswarm.results import mean_std
+
+COLUMNS = ["map", "uavs", "mode", "optimum", "paper_best", "paper_greedy", "paper_greedy_covered",
+           "dqn_greedy_mean", "dqn_greedy_std", "dqn_covered", "seeds", "ratio", "within_1_25",
+           "train_seconds"]  # fmt: skip
+TARGET = 1.25
+
+
+def _seconds(row: Row) -> float | None:
+    total = 0.0
+    for d in row.dirs:
+        path = d / "timing.json"
+        if not path.exists():
+            return None
+        total += float(json.loads(path.read_text())["train_seconds"])
+    return total
+
+
+def _mode(key) -> str:
+    """One UAV: local and global are the same system."""
+    return key.mode if key.uavs > 1 else "any"
+
+
+def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dict]:
+    """One record per DQN configuration (columns :data:`COLUMNS`, None where unknown)."""
+    found = scan(dqn_dir)
+    rows = [r for r in build_rows(found.runs) if r.key.model == "dqn"]
+    if not rows:
+        raise UavswarmError(f"{dqn_dir}: no finished model=dqn runs")
+    paper_rows: dict[tuple, Row] = {}
+    plans = list(found.plans)
+    if paper_dir is not None:
+        paper = scan(paper_dir)
+        plans += paper.plans
+        for r in build_rows(paper.runs):
+            if r.key.model == "proposed":
+                paper_rows[(r.key.map, r.key.uavs, _mode(r.key))] = r
+    yardsticks, _ = planner_yardsticks(plans, rows)
+    records = []
+    for row in rows:
+        k = row.key
+        y = yardsticks.get((k.map, k.uavs))
+        optimum = y.optimum if y else None
+        greedy = mean_std(row.eval_values)
+        covered, seeds = len(row.eval_values), len(row.seeds)
+        paper = paper_rows.get((k.map, k.uavs, _mode(k)))
+        ratio = greedy["mean"] / optimum if optimum and covered == seeds and covered else None
+        records.append(
+            {
+                "map": k.map,
+                "uavs": k.uavs,
+                "mode": _mode(k),
+                "optimum": optimum,
+                "paper_best": mean_std(paper.best_values)["mean"] if paper and paper.best_values else None,
+                "paper_greedy": mean_std(paper.eval_values)["mean"] if paper and paper.eval_values else None,
+                "paper_greedy_covered": f"{len(paper.eval_values)}/{len(paper.seeds)}" if paper else None,
+                "dqn_greedy_mean": greedy["mean"] if covered else None,
+                "dqn_greedy_std": greedy["std"] if covered > 1 else None,
+                "dqn_covered": covered,
+                "seeds": seeds,
+                "ratio": ratio,
+                "within_1_25": ratio is not None and ratio <= TARGET,
+                "train_seconds": _seconds(row),
+            }
+        )
+    return records
+
+
+def _cell(value, digits: int = 1) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def comparison_markdown(records: list[dict]) -> str:
+    """The README's table: one line per configuration."""
+    lines = [
+        "| map | UAVs | mode | optimum | paper best | paper greedy | DQN greedy | covering seeds | ratio | "
+        "within 1.25 | training (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in records:
+        dqn = _cell(r["dqn_greedy_mean"])
+        if r["dqn_greedy_std"] is not None:
+            dqn += f" ± {r['dqn_greedy_std']:.1f}"
+        paper_greedy = _cell(r["paper_greedy"])
+        if r["paper_greedy_covered"]:
+            paper_greedy += f" ({r['paper_greedy_covered']})"
+        lines.append(
+            f"| {r['map']} | {r['uavs']} | {r['mode']} | {_cell(r['optimum'])} | {_cell(r['paper_best'])} | "
+            f"{paper_greedy} | {dqn} | {r['dqn_covered']}/{r['seeds']} | {_cell(r['ratio'], 2)} | "
+            f"{'yes' if r['within_1_25'] else 'no'} | {_cell(r['train_seconds'], 0)} |"
+        )
+    met = sum(r["within_1_25"] for r in records)
+    lines.append("")
+    lines.append(f"{met} of {len(records)} configurations within {TARGET} times the optimum on every seed.")
+    return "\n".join(lines) + "\n"

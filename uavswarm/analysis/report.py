@@ -1,0 +1,170 @@
+"""The paper's results table, statistics and figures of a sweep directory (``python -m uavswarm.report``).
+
+Reads every ``results.json`` under ``SWEEP_DIR`` (a ``make paper`` sweep, a partial one, or any
+tree of ``uavswarm.train`` runs) and the ``plan.json`` files of classical planners found there,
+and writes into ``SWEEP_DIR``:
+
+- ``table.csv``: one row per (map, UAVs, mode, model): best and greedy total actions over seeds
+  (mean, sample standard deviation, how many seeds count), the planners' optimum and best plan,
+  the ratios to the optimum;
+- ``stats.csv``: Shapiro-Wilk per distribution, Kruskal-Wallis per map and swarm size across
+  configurations, Tukey's HSD per pair (alpha 0.1), for the best and the greedy total actions;
+- ``report.md``: the tables in the paper's layout, the statistics, the missing jobs, the figures;
+- ``figures/``: box plots, learning curves and best paths (PNG).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from uavswarm.analysis.markdown import markdown
+from uavswarm.analysis.stats import ALPHA, TestResult, kruskal_wallis, shapiro_wilk, tukey_hsd
+from uavswarm.analysis.sweep import PAPER_MODELS, JobKey, paper_grid, scan
+from uavswarm.analysis.table import (
+    METRICS,
+    TABLE_COLUMNS,
+    Row,
+    build_rows,
+    config_label,
+    metric_values,
+    planner_yardsticks,
+    table_records,
+)
+from uavswarm.errors import UavswarmError
+
+STATS_COLUMNS = [
+    "metric",
+    "test",
+    "map",
+    "uavs",
+    "group",
+    "other",
+    "n",
+    "n_other",
+    "statistic",
+    "p_value",
+    "significant",
+    "note",
+]
+
+
+@dataclass
+class Report:
+    """What one call of :func:`make_report` wrote and found."""
+
+    directory: Path
+    rows: list[Row]
+    files: dict[str, Path] = field(default_factory=dict)
+    missing: list[JobKey] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------- statistics
+def _record(metric: str, test: str, key: tuple[str, int], result: TestResult, **extra) -> dict:
+    significant = result.significant(ALPHA)
+    return {
+        "metric": metric,
+        "test": test,
+        "map": key[0],
+        "uavs": key[1],
+        "group": extra.get("group", ""),
+        "other": extra.get("other", ""),
+        "n": extra.get("n", ""),
+        "n_other": extra.get("n_other", ""),
+        "statistic": "" if result.statistic is None else result.statistic,
+        "p_value": "" if result.p_value is None else result.p_value,
+        "significant": "" if significant is None else significant,
+        "note": result.note,
+    }
+
+
+def statistics_records(rows: Sequence[Row]) -> list[dict]:
+    """The rows of ``stats.csv``: every test of the paper for each metric, map and swarm size."""
+    records = []
+    cells = list(dict.fromkeys((r.key.map, r.key.uavs) for r in rows))
+    for metric in METRICS:
+        for cell in cells:
+            groups = {config_label(r.key): metric_values(r, metric) for r in rows if (r.key.map, r.key.uavs) == cell}
+            for name, values in groups.items():
+                records.append(_record(metric, "shapiro", cell, shapiro_wilk(values), group=name, n=len(values)))
+            if len(groups) < 2:
+                continue  # one configuration: nothing to compare
+            present = [n for n, v in groups.items() if v]
+            kw = kruskal_wallis(groups)
+            records.append(
+                _record(metric, "kruskal", cell, kw, group="; ".join(present), n=sum(len(v) for v in groups.values()))
+            )
+            for (a, b), res in tukey_hsd(groups).items():
+                records.append(
+                    _record(metric, "tukey", cell, res, group=a, other=b, n=len(groups[a]), n_other=len(groups[b]))
+                )
+    return records
+
+
+# ---------------------------------------------------------------------------- the report
+def _write_csv(path: Path, columns: list[str], records: list[dict]) -> Path:
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(records)
+    return path
+
+
+def _safe(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
+
+
+def make_report(directory: str | Path, figures: bool = True) -> Report:
+    """Write ``table.csv``, ``stats.csv``, ``report.md`` and ``figures/`` into ``directory``.
+
+    Raises :class:`UavswarmError` when the directory does not exist or holds no finished run.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise UavswarmError(f"sweep directory not found: {directory}")
+    found = scan(directory)
+    if not found.runs:
+        n = len(found.incomplete)
+        unfinished = f" ({n} unfinished job director{'y' if n == 1 else 'ies'})" if n else ""
+        raise UavswarmError(
+            f"no finished runs in {directory}: no results.json of uavswarm.train{unfinished}; "
+            "run `make paper` or `python -m uavswarm.train -m ...` first"
+        )
+    rows = build_rows(found.runs)
+    yardsticks, notes = planner_yardsticks(found.plans, rows)
+    report = Report(directory, rows, notes=notes + [f"{p}: {why}" for p, why in found.unreadable])
+    present = {r.key for r in rows}
+    report.missing = [k for k in paper_grid() if k not in present]
+    if not set(PAPER_MODELS) & {r.key.model for r in rows}:
+        report.missing = []  # a sweep of other models: the paper's grid is not what it set out to run
+    report.files["table"] = _write_csv(
+        directory / "table.csv", TABLE_COLUMNS, table_records(rows, yardsticks, directory)
+    )
+    stats = statistics_records(rows)
+    report.files["stats"] = _write_csv(directory / "stats.csv", STATS_COLUMNS, stats)
+    pictures = _figures(directory, rows, yardsticks) if figures else {}
+    report.files.update({f"figure:{caption}": path for caption, path in pictures.items()})
+    text = markdown(directory, rows, found, yardsticks, stats, pictures, report.missing, report.notes)
+    report.files["report"] = directory / "report.md"
+    report.files["report"].write_text(text)
+    return report
+
+
+def _figures(directory: Path, rows: list[Row], yardsticks: dict) -> dict[str, Path]:
+    from uavswarm.analysis import figures  # matplotlib loads only when figures are drawn
+
+    out_dir = directory / "figures"
+    out_dir.mkdir(exist_ok=True)
+    files = {"best total actions": figures.box_plots(rows, yardsticks, out_dir / "best_total_actions.png")}
+    for m in dict.fromkeys(r.key.map for r in rows):
+        group = [r for r in rows if r.key.map == m]
+        files[f"learning curves {m}"] = figures.learning_curves(group, yardsticks, out_dir / f"curves_{_safe(m)}.png")
+        for uavs in dict.fromkeys(r.key.uavs for r in group):
+            same = [r for r in group if r.key.uavs == uavs]
+            files[f"best paths {m} {uavs} UAV"] = figures.best_paths(
+                same, yardsticks.get((m, uavs)), out_dir / f"paths_{_safe(m)}_{uavs}uav.png"
+            )
+    return files
