@@ -17,6 +17,10 @@ max_cycles: 1000
 device: cpu           # cpu, cuda, cuda:1, ...
 threads: 1            # torch intra-op threads (1 is fastest on a busy 2-core machine)
 progress: true        # progress bar on stderr
+# Cycles between checkpoints of the whole run state (checkpoint.pt in the run directory; 0: only
+# when stopped by SIGINT or SIGTERM). The same command into the same run directory resumes from
+# it, with results identical to an uninterrupted run's; the checkpoint is deleted when the run ends.
+checkpoint_every: 500
 
 hydra:
   job:

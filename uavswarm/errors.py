@@ -18,7 +18,8 @@ class MapError(UavswarmError):
 
 
 def exit_on_user_error(error: UavswarmError) -> None:
-    """Print ``error`` as one line on stderr and exit with status 2."""
+    """Print ``error`` as one line on stderr and exit with status 2 (or the error's
+    ``exit_code``, e.g. 130 for a run stopped by Ctrl-C)."""
     message = " ".join(str(error).split())
     print(f"error: {message}", file=sys.stderr)
-    raise SystemExit(2)
+    raise SystemExit(getattr(error, "exit_code", 2))

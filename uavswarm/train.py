@@ -7,7 +7,6 @@ output directory under ``outputs/``.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -16,9 +15,10 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from uavswarm.cli import guard
-from uavswarm.config import DQNConfig, train_config_from_dict
+from uavswarm.config import train_config_from_dict
 from uavswarm.errors import UavswarmError, exit_on_user_error
-from uavswarm.results import RESULTS_FILE, read_results
+from uavswarm.results import RESULTS_FILE, read_results, write_json_atomic
+from uavswarm.rl.checkpoint import CHECKPOINT_FILE
 
 GROUPS = ["map", "model", "mode", "fidelity"]
 
@@ -27,25 +27,28 @@ GROUPS = ["map", "model", "mode", "fidelity"]
 def main(cfg: DictConfig) -> float | None:
     try:
         config = train_config_from_dict(OmegaConf.to_container(cfg, resolve=True))
+        out_dir = Path(HydraConfig.get().runtime.output_dir)
+        if (out_dir / RESULTS_FILE).exists():
+            # a finished job of an interrupted sweep, or a run directory reused by hand: keep it
+            print(f"skipping: {out_dir / RESULTS_FILE} exists")
+            return read_results(out_dir)["summary"]["best_total_actions"]["mean"]
+        # torch and torchrl load only for a valid config
+        from uavswarm.algorithms import learner
+        from uavswarm.rl.experiment import train
+
+        resuming = (out_dir / CHECKPOINT_FILE).exists()
+        if resuming:
+            print(f"resuming from {out_dir / CHECKPOINT_FILE}")
+        started = time.perf_counter()
+        results = train(config, out_dir, learner(config.kind).algorithm_class())
     except UavswarmError as error:
         exit_on_user_error(error)
-    out_dir = Path(HydraConfig.get().runtime.output_dir)
-    if (out_dir / RESULTS_FILE).exists():
-        # a finished job of an interrupted sweep, or a run directory reused by hand: keep it
-        print(f"skipping: {out_dir / RESULTS_FILE} exists")
-        return read_results(out_dir)["summary"]["best_total_actions"]["mean"]
-    # torch and torchrl load only for a valid config
-    if isinstance(config.model, DQNConfig):
-        from uavswarm.algorithms.dqn.algorithm import train_dqn as train
-    else:
-        from uavswarm.rl.experiment import train
-    started = time.perf_counter()
-    results = train(config, out_dir)
     # wall-clock time stays out of results.json, which the same command reproduces exactly
     seconds = time.perf_counter() - started
-    (out_dir / "timing.json").write_text(json.dumps({"train_seconds": seconds, "seeds": len(config.seeds)}))
+    timing = {"train_seconds": seconds, "seeds": len(config.seeds), "resumed": resuming}
+    write_json_atomic(out_dir / "timing.json", timing)
     print(summary_text(results, out_dir))
-    print(f"training took {seconds:.1f} s")
+    print(f"training took {seconds:.1f} s" + (" (since the resume)" if resuming else ""))
     return results["summary"]["best_total_actions"]["mean"]
 
 

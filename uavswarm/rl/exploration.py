@@ -14,6 +14,8 @@ from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule
 
+from uavswarm.errors import UavswarmError
+from uavswarm.rl.checkpoint import generator_states, set_generator_states
 from uavswarm.seeding import EXPLORATION, derive_seed
 
 
@@ -68,6 +70,19 @@ class PerSeedEGreedy(EGreedyModule):
     def set_epsilon(self, value: float | torch.Tensor) -> None:
         """Set the epsilon of every row (one value, or one per row ``[S * E]``)."""
         self.eps.copy_(torch.as_tensor(value, dtype=self.eps.dtype).expand_as(self.eps))
+
+    def checkpoint_state(self) -> dict:
+        """Epsilons and random streams, to continue exactly (see :mod:`uavswarm.rl.checkpoint`)."""
+        return {"eps": self.eps.detach().cpu().clone(), "streams": generator_states(self.generators)}
+
+    def load_checkpoint_state(self, state: dict) -> None:
+        if state["eps"].shape != self.eps.shape:
+            raise UavswarmError(
+                f"checkpoint does not match this run: {state['eps'].shape[0]} exploring rows, "
+                f"expected {self.eps.shape[0]}"
+            )
+        self.eps.copy_(state["eps"])
+        set_generator_states(self.generators, state["streams"])
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if exploration_type() not in (ExplorationType.RANDOM, None):

@@ -13,6 +13,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from uavswarm.errors import UavswarmError
+from uavswarm.rl.checkpoint import generator_states, set_generator_states
 from uavswarm.seeding import NETWORK_INIT, derive_seed
 
 ACTIVATIONS = {"relu": torch.relu, "linear": lambda x: x, "tanh": torch.tanh}
@@ -74,6 +76,23 @@ class SeedBatchedMLP(nn.Module):
                 sample = torch.rand(fan_in, fan_out, generator=self.generators[r]) * (2 * limit) - limit
                 w[r].copy_(sample.to(w.device))
                 b[r].zero_()
+
+    def checkpoint_state(self) -> dict:
+        """Weights and the initialisation streams (the paper's global network is created afresh
+        each episode), to continue exactly."""
+        parameters = {k: v.detach().cpu().clone() for k, v in self.state_dict().items()}
+        return {"parameters": parameters, "streams": generator_states(self.generators)}
+
+    def load_checkpoint_state(self, state: dict) -> None:
+        for key, value in self.state_dict().items():
+            saved = state["parameters"].get(key)
+            if saved is None or saved.shape != value.shape:
+                got = "nothing" if saved is None else tuple(saved.shape)
+                raise UavswarmError(
+                    f"checkpoint does not match this run: network {key} is {got}, expected {tuple(value.shape)}"
+                )
+        self.load_state_dict(state["parameters"])
+        set_generator_states(self.generators, state["streams"])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """``x`` ``[R, ..., in]`` -> ``[R, ..., out]``."""

@@ -48,10 +48,8 @@ from torchrl.envs import EnvBase
 
 from uavswarm.errors import UavswarmError
 from uavswarm.task.maps import MOVES, make_map
+from uavswarm.task.rewards import PAPER_REWARDS
 
-NEW_CELL_REWARD = 29.40
-REVISIT_REWARD = -31.66
-INVALID_REWARD = -45.44
 DEFAULT_MAX_CYCLES = 1000
 
 
@@ -95,9 +93,9 @@ class CoverageEnv(EnvBase):
         position_trail: bool = False,
         solo_observation: bool = False,
         per_uav_steps: bool = False,
-        new_cell_reward: float = NEW_CELL_REWARD,
-        revisit_reward: float = REVISIT_REWARD,
-        invalid_reward: float = INVALID_REWARD,
+        new_cell_reward: float = PAPER_REWARDS.new_cell,
+        revisit_reward: float = PAPER_REWARDS.revisit,
+        invalid_reward: float = PAPER_REWARDS.invalid,
         reward: str = "paper",
         step_cost: float = 1.0,
         coverage_bonus: float = 1.0,
@@ -259,6 +257,45 @@ class CoverageEnv(EnvBase):
         self._snap_unvisited = self._unvisited_count(self._snap_plane).clamp_min(1)  # [S]
         self._snap_pos_plane = self._pos_plane.clone()  # [S, L]
         self._snap_pos = self._pos.clone()  # [S, n]
+
+    # ------------------------------------------------------------------ checkpoints
+    _STATE = (
+        "_pos",
+        "_visited",
+        "_covered",
+        "_marked",
+        "_pos_plane",
+        "_revisits",
+        "_cycles",
+        "_total",
+        "_invalid",
+        "_active",
+        "_acted",
+        "_completes",
+        "_reward",
+        "_solo",
+        "_trail",
+        "_snap_plane",
+        "_snap_unvisited",
+        "_snap_pos_plane",
+        "_snap_pos",
+    )
+
+    def get_state(self) -> dict:
+        """Every tensor of the replicas' dynamic state (revisit counts included), to resume from."""
+        return {"turn": self._turn, **{name: getattr(self, name).clone() for name in self._STATE}}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state`'s output; shapes must match this environment's."""
+        for name in self._STATE:
+            value, mine = state[name], getattr(self, name)
+            if value.shape != mine.shape or value.dtype != mine.dtype:
+                raise UavswarmError(
+                    f"checkpoint does not match this environment: {name} is {tuple(value.shape)}, "
+                    f"expected {tuple(mine.shape)}"
+                )
+            setattr(self, name, value.to(mine.device).clone())
+        self._turn = int(state["turn"])
 
     # ------------------------------------------------------------------ dynamics
     def _act(self, i: int, action: torch.Tensor) -> None:

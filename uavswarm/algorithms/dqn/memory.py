@@ -12,7 +12,8 @@ Each seed also keeps its best covering episode (the fewest total actions so far)
 the network is taught to prefer (self-imitation, :class:`uavswarm.algorithms.dqn.algorithm.DQNLearner`).
 
 Every memory is a TorchRL ``ReplayBuffer`` over a ``LazyTensorStorage`` with a
-``RoundRobinWriter``, sampled from its own stream, so no seed depends on the others.
+``RoundRobinWriter`` (:func:`uavswarm.rl.buffers.make_fifos`), sampled from its own stream, so no
+seed depends on the others; a transition is one flat float row of :attr:`EpisodeMemories.layout`.
 """
 
 from __future__ import annotations
@@ -20,8 +21,20 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-from uavswarm.rl.buffers import make_fifo
-from uavswarm.seeding import BEST_EPISODE_SAMPLING, MEMORY_SAMPLING, derive_seed
+from uavswarm.rl.buffers import (
+    RowLayout,
+    check_fifos_state,
+    check_generator_state,
+    check_grid,
+    check_keys,
+    check_rows,
+    check_tensor,
+    fifos_state,
+    load_fifos_state,
+    make_fifos,
+    mismatch,
+)
+from uavswarm.seeding import BEST_EPISODE_SAMPLING, derive_seed
 
 NO_BOUND = float("-inf")
 
@@ -61,27 +74,32 @@ class EpisodeMemories:
         device="cpu",
     ):
         self.n_seeds, self.n_uavs, self.envs_per_seed = len(seeds), n_uavs, envs_per_seed
+        self.capacity = capacity
         self.obs_shape = torch.Size(obs_shape)
-        self.obs_size = self.obs_shape.numel()
         self.n_actions, self.gamma, self.collective, self.team_reward = n_actions, gamma, collective, team_reward
         self.n_steps = n_steps
-        # obs | next obs | action reward terminal bound | mask | next mask | uav steps
-        self.width = 2 * self.obs_size + 6 + 2 * n_actions
+        self.layout = RowLayout(
+            observation=self.obs_shape,
+            next_observation=self.obs_shape,
+            action=(),
+            reward=(1,),
+            terminated=(1,),
+            return_bound=(1,),
+            action_mask=(n_actions,),
+            next_action_mask=(n_actions,),
+            uav=(),
+            steps_to_next_obs=(1,),
+        )
+        self.width = self.layout.width
         rows = self.n_seeds * envs_per_seed
         self.pending = torch.zeros(rows, max_cycles, n_uavs, self.width, device=device)
         self.acted = torch.zeros(rows, max_cycles, n_uavs, dtype=torch.bool, device=device)
         self.length = torch.zeros(rows, dtype=torch.long, device=device)
-        n_memories = 1 if collective else n_uavs
-        self.best_total = [None] * self.n_seeds  # total actions of each seed's best covering episode
-        self.best: list[list[torch.Tensor | None]] = [[None] * n_memories for _ in seeds]  # its rows per memory
+        self.n_memories = 1 if collective else n_uavs
+        self.best_total: list[int | None] = [None] * self.n_seeds  # total actions of each seed's best covering episode
+        self.best: list[list[torch.Tensor | None]] = [[None] * self.n_memories for _ in seeds]  # its rows per memory
         self.best_generators = [torch.Generator().manual_seed(derive_seed(s, BEST_EPISODE_SAMPLING)) for s in seeds]
-        self.buffers = [
-            [
-                make_fifo(capacity, device, torch.Generator().manual_seed(derive_seed(s, MEMORY_SAMPLING, m)))
-                for m in range(n_memories)
-            ]
-            for s in seeds
-        ]
+        self.buffers, self.generators = make_fifos(seeds, self.n_memories, capacity, device)
 
     def write(self, data: TensorDict) -> None:
         """Keep one cycle of every environment (``data`` ``[B]`` as a collector yields it).
@@ -95,21 +113,17 @@ class EpisodeMemories:
         if self.team_reward:
             reward = reward.sum(1, keepdim=True).expand_as(reward)
         B, n = acted.shape
-        terminal = nxt["terminated"].float().expand(B, n)
-        flat = torch.cat(
-            [
-                data["agents", "observation"].reshape(B, n, -1),
-                nxt["agents", "observation"].reshape(B, n, -1),
-                data["agents", "action"].float()[..., None],
-                reward[..., None],
-                terminal[..., None],
-                torch.full((B, n, 1), NO_BOUND, device=reward.device),
-                data["agents", "action_mask"].float(),
-                nxt["agents", "action_mask"].float(),
-                torch.arange(n, device=reward.device, dtype=torch.float32).expand(B, n)[..., None],
-                torch.ones(B, n, 1, device=reward.device),
-            ],
-            dim=-1,
+        flat = self.layout.encode(
+            observation=data["agents", "observation"],
+            next_observation=nxt["agents", "observation"],
+            action=data["agents", "action"],
+            reward=reward[..., None],
+            terminated=nxt["terminated"].expand(B, n)[..., None],
+            return_bound=torch.full((B, n, 1), NO_BOUND, device=reward.device),
+            action_mask=data["agents", "action_mask"],
+            next_action_mask=nxt["agents", "action_mask"],
+            uav=torch.arange(n, device=reward.device).expand(B, n),
+            steps_to_next_obs=torch.ones(B, n, 1, device=reward.device),
         )
         rows = torch.arange(B, device=flat.device)
         cycle = data["cycles"].reshape(B)
@@ -119,13 +133,12 @@ class EpisodeMemories:
 
     def close(self, ended: torch.Tensor, covered: torch.Tensor) -> None:
         """Move the episodes of the rows in ``ended`` ``[B]`` into their memories."""
-        col = 2 * self.obs_size + 3  # the bound's column
-        reward_col = 2 * self.obs_size + 1
         for b in ended.nonzero().flatten().tolist():
             T = int(self.length[b])
             episode, acted = self.pending[b, :T], self.acted[b, :T]  # [T, n, width], [T, n]
             if bool(covered[b]):
-                episode[..., col] = discounted_returns(episode[..., reward_col], acted, self.gamma)
+                f = self.layout.decode(episode)
+                f["return_bound"][..., 0] = discounted_returns(f["reward"][..., 0], acted, self.gamma)
             if self.n_steps > 1:
                 episode = torch.stack([self._spans(episode[:, i], acted[:, i]) for i in range(self.n_uavs)], dim=1)
             s = b // self.envs_per_seed
@@ -143,23 +156,23 @@ class EpisodeMemories:
 
     def _spans(self, steps: torch.Tensor, acted: torch.Tensor) -> torch.Tensor:
         """One UAV's transitions ``[T, width]`` (it acts in cycles ``0..k-1``) as n-step spans."""
-        o, A = self.obs_size, self.n_actions
         k = int(acted.sum())
         out = steps.clone()
         if k == 0:
             return out
-        reward = steps[:k, 2 * o + 1]
+        before, after = self.layout.decode(steps), self.layout.decode(out)  # views: writes go to ``out``
+        reward = before["reward"][:k, 0]
         t = torch.arange(k, device=steps.device)
         total = torch.zeros_like(reward)
         for j in range(self.n_steps):
             inside = t + j < k
             total += torch.where(inside, self.gamma**j * reward[(t + j).clamp(max=k - 1)], 0.0)
         last = (t + self.n_steps - 1).clamp(max=k - 1)  # the span's last step
-        out[:k, o : 2 * o] = steps[last, o : 2 * o]  # the state after the span
-        out[:k, 2 * o + 1] = total
-        out[:k, 2 * o + 2] = steps[last, 2 * o + 2]  # terminal when the span reaches coverage
-        out[:k, 2 * o + 4 + A : 2 * o + 4 + 2 * A] = steps[last, 2 * o + 4 + A : 2 * o + 4 + 2 * A]
-        out[:k, -1] = (last - t + 1).float()
+        after["next_observation"][:k] = before["next_observation"][last]  # the state after the span
+        after["reward"][:k, 0] = total
+        after["terminated"][:k] = before["terminated"][last]  # terminal when the span reaches coverage
+        after["next_action_mask"][:k] = before["next_action_mask"][last]
+        after["steps_to_next_obs"][:k, 0] = (last - t + 1).float()
         return out
 
     def smallest(self) -> int:
@@ -189,28 +202,89 @@ class EpisodeMemories:
 
     def unflatten(self, rows: torch.Tensor) -> TensorDict:
         """Flat rows ``[R, K, width]`` as the tensordict ``DQNLoss`` reads."""
-        R, K, o, A = rows.shape[0], rows.shape[1], self.obs_size, self.n_actions
-        terminal = rows[..., 2 * o + 2 : 2 * o + 3].bool()
-        uav = rows[..., -2].long()
+        f = self.layout.decode(rows)
+        terminal = f["terminated"].bool()
+        uav = f["uav"].long()
         return TensorDict(
             {
-                "observation": rows[..., :o].reshape(R, K, *self.obs_shape),
+                "observation": f["observation"],
                 "uav": uav,
-                "steps_to_next_obs": rows[..., -1:],
-                "action": rows[..., 2 * o].long(),
-                "return_bound": rows[..., 2 * o + 3 : 2 * o + 4],
-                "action_mask": rows[..., 2 * o + 4 : 2 * o + 4 + A].bool(),
+                "steps_to_next_obs": f["steps_to_next_obs"],
+                "action": f["action"].long(),
+                "return_bound": f["return_bound"],
+                "action_mask": f["action_mask"].bool(),
                 "next": {
-                    "observation": rows[..., o : 2 * o].reshape(R, K, *self.obs_shape),
+                    "observation": f["next_observation"],
                     "uav": uav.clone(),
-                    "reward": rows[..., 2 * o + 1 : 2 * o + 2],
+                    "reward": f["reward"],
                     "terminated": terminal,
                     "done": terminal.clone(),
-                    "action_mask": rows[..., 2 * o + 4 + A : 2 * o + 4 + 2 * A].bool(),
+                    "action_mask": f["next_action_mask"].bool(),
                 },
             },
-            batch_size=(R, K),
+            batch_size=rows.shape[:2],
         )
+
+    def state_dict(self) -> dict:
+        """A snapshot of everything the memories do next depends on; ``torch.load(weights_only=True)``
+        reads it back. ``"fifos"``: per ``[seed][memory]``, see :func:`uavswarm.rl.buffers.fifos_state`;
+        the running episodes ``"pending"``, ``"acted"``, ``"length"``; each seed's best covering
+        episode ``"best_total"``, ``"best"`` (its rows per memory, or None) and ``"best_generators"``."""
+        return {
+            "fifos": fifos_state(self.buffers, self.generators, self.width),
+            "pending": self.pending.clone(),
+            "acted": self.acted.clone(),
+            "length": self.length.clone(),
+            "best_total": list(self.best_total),
+            "best": [[None if rows is None else rows.clone() for rows in per_seed] for per_seed in self.best],
+            "best_generators": [g.get_state() for g in self.best_generators],
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict`'s output; raises :class:`UavswarmError` (and changes nothing)
+        when it was saved by memories of another shape (seeds, environments, UAVs, capacity,
+        observation, actions or episode length)."""
+        self._check_state(state)
+        load_fifos_state(self.buffers, self.generators, state["fifos"])
+        self.pending.copy_(state["pending"])
+        self.acted.copy_(state["acted"])
+        self.length.copy_(state["length"])
+        self.best_total = list(state["best_total"])
+        device = self.pending.device
+        self.best = [
+            [None if rows is None else rows.to(device, copy=True) for rows in per_seed] for per_seed in state["best"]
+        ]
+        for g, saved in zip(self.best_generators, state["best_generators"]):
+            g.set_state(saved)
+
+    def _check_state(self, state) -> None:
+        """Raise :class:`UavswarmError` unless ``state`` fits these memories."""
+        check_keys(
+            "episode memory state",
+            state,
+            ["fifos", "pending", "acted", "length", "best_total", "best", "best_generators"],
+        )
+        check_fifos_state(state["fifos"], self.n_seeds, self.n_memories, self.capacity, self.width)
+        check_tensor("pending episodes", state["pending"], self.pending.shape, self.pending.dtype)
+        check_tensor("pending actions", state["acted"], self.acted.shape, self.acted.dtype)
+        check_tensor("pending lengths", state["length"], self.length.shape, self.length.dtype)
+        totals = state["best_total"]
+        if (
+            not isinstance(totals, list)
+            or len(totals) != self.n_seeds
+            or not all(t is None or isinstance(t, int) for t in totals)
+        ):
+            raise mismatch("best episode totals", totals, f"one int or None per seed ({self.n_seeds})")
+        check_grid("best episodes", state["best"], self.n_seeds, self.n_memories)
+        for per_seed in state["best"]:
+            for rows in per_seed:
+                if rows is not None:
+                    check_rows("best episode", rows, self.width)
+        generators = state["best_generators"]
+        if not isinstance(generators, list) or len(generators) != self.n_seeds:
+            raise mismatch("best episode generators", type(generators).__name__, f"one per seed ({self.n_seeds})")
+        for saved in generators:
+            check_generator_state("best episode generator", saved)
 
 
 def discounted_returns(reward: torch.Tensor, acted: torch.Tensor, gamma: float) -> torch.Tensor:

@@ -21,11 +21,11 @@ from torchrl.data import Categorical
 from torchrl.modules import QValueActor
 from torchrl.objectives import DQNLoss, ValueEstimators
 
-from uavswarm.config import Fidelity, ModelConfig
+from uavswarm.algorithms.paper.config import Fidelity, PaperConfig
 from uavswarm.rl.nets import SeedBatchedMLP
 
 
-def make_optimizer(net: SeedBatchedMLP, model: ModelConfig) -> torch.optim.Optimizer | None:
+def make_optimizer(net: SeedBatchedMLP, model: PaperConfig) -> torch.optim.Optimizer | None:
     """Keras' RMSprop (``rho``, ``epsilon`` outside the root); ``None`` for Keras' SGD (plain, no
     momentum), which :class:`PaperLearner` applies itself."""
     if model.optimizer == "sgd":
@@ -103,7 +103,7 @@ class PaperLearner:
     def __init__(
         self,
         mlp: SeedBatchedMLP,
-        model: ModelConfig,
+        model: PaperConfig,
         fidelity: Fidelity,
         n_actions: int = 4,
         map_plane: torch.Tensor | None = None,
@@ -236,6 +236,18 @@ class PaperLearner:
         self.mlp.reinitialise(rows)
         if self.optimizer is not None:
             forget_rows(self.optimizer, rows)
+
+    def state_dict(self) -> dict:
+        """The networks with their streams and the optimizer's state (RMSprop's averages)."""
+        return {
+            "mlp": self.mlp.checkpoint_state(),
+            "optimizer": self.optimizer.state_dict() if self.optimizer is not None else None,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.mlp.load_checkpoint_state(state["mlp"])
+        if self.optimizer is not None:
+            self.optimizer.load_state_dict(state["optimizer"])
 
     def multiply_adds(self, batch_size: int) -> int:
         """Multiply-adds of one update of one row on ``batch_size`` transitions, as a dense

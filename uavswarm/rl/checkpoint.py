@@ -1,0 +1,51 @@
+"""Checkpoints of a run's whole state, written atomically and read without unpickling code.
+
+A checkpoint holds only tensors and plain containers (dicts, lists, tuples, numbers, strings,
+None), so ``torch.load(weights_only=True)`` reads it: a crafted file cannot run code.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+from pathlib import Path
+
+import torch
+
+from uavswarm.errors import UavswarmError
+
+CHECKPOINT_FILE = "checkpoint.pt"
+FORMAT = 1  # raised whenever the layout of the state changes
+
+
+def save_checkpoint(path: Path, state: dict) -> None:
+    """Write ``state`` to ``path`` atomically: a crash mid-write leaves the previous checkpoint."""
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save({"format": FORMAT, **state}, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path) -> dict:
+    """Read a checkpoint written by :func:`save_checkpoint` (weights only: no code runs)."""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError) as error:
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise UavswarmError(f"{path}: not a readable checkpoint ({first}); delete it to start afresh") from None
+    if not isinstance(state, dict) or state.get("format") != FORMAT:
+        raise UavswarmError(f"{path}: not a checkpoint of this version of uavswarm; delete it to start afresh")
+    return state
+
+
+def generator_states(generators: list[torch.Generator]) -> list[torch.Tensor]:
+    """The states of random streams, to restore with :func:`set_generator_states`."""
+    return [g.get_state() for g in generators]
+
+
+def set_generator_states(generators: list[torch.Generator], states: list[torch.Tensor]) -> None:
+    if len(states) != len(generators):
+        raise UavswarmError(
+            f"checkpoint does not match this run: {len(states)} random streams, expected {len(generators)}"
+        )
+    for g, s in zip(generators, states):
+        g.set_state(s)
