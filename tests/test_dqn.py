@@ -4,9 +4,11 @@ a covering greedy policy on a small map."""
 import pytest
 import torch
 
-from uavswarm.algorithms.dqn.algorithm import DQNLearner, clip_per_row, episode_limit, epsilon_at, train_dqn
-from uavswarm.config import DQNConfig
+from uavswarm.algorithms.dqn.algorithm import DQNAlgorithm, episode_limit, epsilon_at
+from uavswarm.algorithms.dqn.config import DQNConfig
+from uavswarm.algorithms.dqn.learner import DQNLearner, clip_per_row
 from uavswarm.errors import UavswarmError
+from uavswarm.rl.experiment import train
 from uavswarm.rl.nets import SeedBatchedMLP, SwarmQNetwork
 from uavswarm.task.replay import replay
 
@@ -94,8 +96,8 @@ FAST = ("model=dqn", "map=5x5", "max_cycles=60", "model.learning_starts=64", "mo
 
 def test_a_seed_alone_equals_the_same_seed_in_a_batch(tmp_path):
     overrides = (*FAST, "uavs=2", "mode=local", "model.frames=200", "model.eval_every=100")
-    alone = train_dqn(make_config(*overrides, "seeds=[1]"), tmp_path / "a")
-    batched = train_dqn(make_config(*overrides, "seeds=[0,1]"), tmp_path / "b")
+    alone = train(make_config(*overrides, "seeds=[1]"), tmp_path / "a", DQNAlgorithm)
+    batched = train(make_config(*overrides, "seeds=[0,1]"), tmp_path / "b", DQNAlgorithm)
     a, b = alone["runs"][0], batched["runs"][1]
     assert len(a["episodes"]) > 10
     assert [e["total_actions"] for e in a["episodes"]] == [e["total_actions"] for e in b["episodes"]]
@@ -105,7 +107,7 @@ def test_a_seed_alone_equals_the_same_seed_in_a_batch(tmp_path):
 def test_dqn_learns_a_covering_greedy_policy_on_5x5(tmp_path):
     cfg = make_config("model=dqn", "map=5x5", "max_cycles=60", "uavs=1", "mode=global", "seeds=[0]",
                       "model.frames=1500", "model.eval_every=100")  # fmt: skip
-    results = train_dqn(cfg, tmp_path / "r")
+    results = train(cfg, tmp_path / "r", DQNAlgorithm)
     greedy, best = results["runs"][0]["eval"], results["runs"][0]["best"]
     assert greedy["covered"]
     assert greedy["total_actions"] <= 1.25 * 23  # the proven optimum of 5x5 with one UAV is 23

@@ -4,9 +4,10 @@ schema with replayable plans, and the wiring of the loop-level fidelity switches
 import pytest
 import torch
 
+from uavswarm.algorithms.paper.algorithm import PaperAlgorithm
 from uavswarm.algorithms.paper.learner import PaperLearner
 from uavswarm.results import read_results
-from uavswarm.rl import experiment as training
+from uavswarm.rl.experiment import train
 from uavswarm.rl.nets import load_swarm
 from uavswarm.task.replay import replay
 
@@ -17,7 +18,7 @@ TINY = ("map=5x5", "uavs=2", "max_cycles=80")
 
 def run(tmp_path, name, *overrides):
     out = tmp_path / name
-    return training.train(make_config(*TINY, *overrides), out), out
+    return train(make_config(*TINY, *overrides), out, PaperAlgorithm), out
 
 
 @pytest.mark.parametrize("mode", ["local", "global"])
@@ -98,10 +99,8 @@ def test_departure_6_recreates_the_global_network_after_each_episode(tmp_path, m
 
 
 def test_departure_8_collective_memory_only_in_global_mode():
-    env = training.make_env(make_config(*TINY), per_uav_steps=False)
-
     def collective(*overrides):
-        return training.make_memories(make_config(*TINY, *overrides), env).collective
+        return PaperAlgorithm(make_config(*TINY, *overrides)).memories.collective
 
     assert not collective("mode=global")
     assert collective("mode=global", "fidelity.global_memory=collective")
@@ -110,16 +109,16 @@ def test_departure_8_collective_memory_only_in_global_mode():
 
 def test_departure_7_own_plane_gives_four_input_planes():
     cfg = make_config(*TINY, "fidelity.uav_identity=own_plane")
-    env = training.make_env(cfg, per_uav_steps=False)
-    assert env.n_planes == 4
-    assert training.make_networks(cfg, env).mlp.sizes[0] == 4 * 25
+    algorithm = PaperAlgorithm(cfg)
+    assert algorithm.env.n_planes == 4
+    assert algorithm.qnet.mlp.sizes[0] == 4 * 25
 
 
 def test_departure_9_next_state_switch_changes_the_run(tmp_path):
     own, _ = run(tmp_path, "own", "seeds=[0]", "episodes=2")
     after, _ = run(tmp_path, "after", "seeds=[0]", "episodes=2", "fidelity.next_state=after_cycle")
     assert own["runs"][0]["episodes"][0]["loss"] != after["runs"][0]["episodes"][0]["loss"]
-    assert not training.make_env(make_config(*TINY, "fidelity.next_state=after_cycle"), False).solo_observation
+    assert not PaperAlgorithm(make_config(*TINY, "fidelity.next_state=after_cycle")).env.solo_observation
 
 
 def test_textbook_fidelity_trains(tmp_path):

@@ -11,6 +11,7 @@ import statistics
 import time
 from collections.abc import Callable
 from functools import partial
+from pathlib import Path
 
 import torch
 
@@ -63,13 +64,15 @@ def bench_env(args: argparse.Namespace) -> None:
 
 def paper_config(mode: str, seeds: list[int], map_name: str = "9x9", n_uavs: int = 3):
     """The proposed system with the authors' fidelity, budgets large enough that no seed stops."""
-    from uavswarm.config import Fidelity, ModelConfig, TrainConfig
+    from uavswarm.algorithms.paper.config import Fidelity, PaperConfig
+    from uavswarm.rl.config import TrainConfig
     from uavswarm.task.maps import load_map
 
     return TrainConfig(
         layout=load_map(map_name, n_uavs),
+        kind="paper",
+        model=PaperConfig(),
         mode=mode,
-        model=ModelConfig(),
         fidelity=Fidelity(),
         seeds=seeds,
         episodes=1000,
@@ -96,7 +99,8 @@ def bench_train(args: argparse.Namespace) -> None:
     """
     import tempfile
 
-    from uavswarm.rl.experiment import build, loop
+    from uavswarm.algorithms.paper.algorithm import PaperAlgorithm
+    from uavswarm.rl.experiment import Experiment
 
     S, n, memory = 5, 3, 60
     warm_cycles, timed_cycles, blocks = memory + 2, 40, 5
@@ -109,14 +113,14 @@ def bench_train(args: argparse.Namespace) -> None:
     for mode in ("local", "global"):
         cfg = paper_config(mode, list(range(S)))
         with tempfile.TemporaryDirectory() as tmp:
-            parts = build(cfg, tmp)
+            experiment = Experiment(cfg, PaperAlgorithm(cfg), Path(tmp))
             per_cycle = n if mode == "global" else 1  # env steps per cycle
-            loop(cfg, parts, max_steps=warm_cycles * per_cycle)  # fill every memory: updates below are full-size
+            experiment.run(max_steps=warm_cycles * per_cycle)  # fill every memory: updates below are full-size
             # one block is a fraction of a second: its median over blocks, as for the ceiling
-            seconds = median_seconds(partial(loop, cfg, parts, max_steps=timed_cycles * per_cycle), blocks)
-            parts.collector.shutdown()
+            seconds = median_seconds(partial(experiment.run, max_steps=timed_cycles * per_cycle), blocks)
+            experiment.collector.shutdown()
         updates = timed_cycles * n * S  # one update per agent-action
-        flops = 2 * parts.learner.multiply_adds(memory) * updates
+        flops = 2 * experiment.algorithm.learner.multiply_adds(memory) * updates
         gflops = flops / seconds / 1e9
         per_action = seconds / updates
         print(
