@@ -9,7 +9,7 @@ defaults:
 
 uavs: 2               # number of UAVs, any positive integer
 seeds: [0, 1, 2, 3, 4]  # one independent run per seed, all batched in one process
-episodes: 30          # training episodes per run (the paper: 30)
+episodes: 30          # training episodes per run of the paper's learner (the paper: 30); model=dqn trains model.frames cycles instead and ignores it
 # Flight budget in cycles per episode. The paper's 30-minute limit is wall-clock computation of
 # the authors' code (5-14 s per action on a 2-core machine, so a few hundred actions); a budget
 # in moves is reproducible. 1000 cycles lets most episodes of the reproduced system complete.

@@ -11,13 +11,14 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import make_config
 
 from uavswarm.algorithms import learner
 from uavswarm.planners import make_plan
 from uavswarm.planners.plan_file import plan_to_dict
 from uavswarm.rl.experiment import train
 from uavswarm.task.maps import load_map
+
+from conftest import make_config
 
 DATA = Path(__file__).parent / "data" / "behaviour"
 PAPER = ("map=5x5", "uavs=2", "seeds=[0,1]", "episodes=2", "max_cycles=60")

@@ -1,4 +1,4 @@
-# The nine departures of the authors' code from textbook Q-learning (PAPER.md). Each switch's
+# The nine departures of the authors' code from textbook Q-learning (docs/reproduction.md). Each switch's
 # first value is the authors' behaviour (these defaults); the second the textbook alternative.
 td_target: argmax_index        # 1: gamma * argmax index, no terminal case | max_value: r + gamma * max Q(s'), 0 at terminal
 output: softmax                # 2: softmax output layer | linear

@@ -3,7 +3,7 @@
 # observation quirks), so the fidelity switches, which describe the authors' code, do not apply.
 # The defaults were chosen by measurement (README, "Beyond the paper").
 name: dqn
-kind: dqn
+kind: dqn                 # the learner: uavswarm/algorithms/dqn/
 # network
 hidden: [256, 256]        # hidden layer widths, then a linear Q head
 hidden_activation: relu

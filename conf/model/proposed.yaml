@@ -1,6 +1,6 @@
-# The paper's proposed system (PAPER.md, "The learner").
+# The paper's proposed system (docs/reproduction.md, "The learner").
 name: proposed
-kind: paper               # paper: the authors' learner (uavswarm/learner.py); dqn: conf/model/dqn.yaml
+kind: paper               # the learner: a package of uavswarm/algorithms/ (paper: the authors' learner; dqn)
 hidden: [1013]            # hidden layer widths: Dense(1013, relu) -> Dense(4)
 hidden_activation: relu   # relu, linear or tanh
 optimizer: sgd            # sgd (Keras SGD: no momentum) or rmsprop

@@ -1,6 +1,6 @@
-# The contrast system of Puente et al. 2022 (PAPER.md); keys as in proposed.yaml.
+# The contrast system of Puente et al. 2022 (docs/reproduction.md); keys as in proposed.yaml.
 name: puente2022
-kind: paper               # paper: the authors' learner (uavswarm/learner.py); dqn: conf/model/dqn.yaml
+kind: paper               # the learner: a package of uavswarm/algorithms/ (paper: the authors' learner; dqn)
 hidden: [167]
 hidden_activation: linear
 optimizer: rmsprop

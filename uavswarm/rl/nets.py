@@ -31,7 +31,7 @@ class SeedBatchedMLP(nn.Module):
         seeds: the run seeds.
         sizes: layer widths, input first (e.g. ``[243, 1013, 4]``).
         hidden_activation: ``relu``, ``linear`` or ``tanh`` between layers.
-        output: ``softmax`` (the authors' output layer, departure 2) or ``linear``.
+        output: ``softmax`` (the authors' output layer, switch ``output``) or ``linear``.
         nets_per_seed: networks per seed.
     """
 

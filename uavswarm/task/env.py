@@ -1,6 +1,6 @@
 """The multi-UAV coverage environment, batched over independent replicas (one per seed).
 
-Semantics follow the authors' code as described in PAPER.md ("Episode semantics"):
+Semantics follow the authors' code as docs/reproduction.md describes them ("Episode semantics"):
 
 * Lock-step cycles: UAV 0, 1, ..., n-1 act in index order; each decides and is rewarded against
   the snapshot of the state taken at the start of the cycle (``sequential=True`` instead lets
@@ -18,10 +18,10 @@ Semantics follow the authors' code as described in PAPER.md ("Episode semantics"
 Two quirks of the authors' code that shape what the UAVs observe are options here (the training
 config's ``fidelity`` switches set them):
 
-* ``mark_obstacles`` (departure 4): after the first cycle of an episode obstacle cells are marked
+* ``mark_obstacles`` (switch ``obstacle_marking``): after the first cycle of an episode obstacle cells are marked
   in the visited plane, so in the first cycle ``U`` still counts them. Off: the visited plane holds
   visited free cells only and ``U`` counts free cells only.
-* ``position_trail`` (departure 5): the positions plane becomes the OR, over the UAVs, of the
+* ``position_trail`` (switch ``positions_plane``): the positions plane becomes the OR, over the UAVs, of the
   snapshot with only that UAV's move applied, so with 2+ UAVs old positions are never cleared.
 
 ``per_uav_steps=True`` makes every ``step`` one UAV's action (UAV ``t mod n`` at step ``t``)
@@ -34,7 +34,7 @@ costs ``step_cost`` and each free cell a UAV is the first to cover earns ``cover
 episode's return is ``coverage_bonus * (cells covered) - step_cost * (total actions)``.
 
 ``solo_observation=True`` adds ``("agents", "solo_observation")``: the snapshot with only that
-UAV's move applied, the "next state" the authors' code stores (departure 9).
+UAV's move applied, the "next state" the authors' code stores (switch ``next_state``).
 """
 
 from __future__ import annotations
@@ -67,8 +67,8 @@ class CoverageEnv(EnvBase):
             cell not yet visited (what a frontier-seeking exploration draws from).
         hover: add action 4 (stay in place; rewarded as a revisit).
         sequential: each UAV sees the moves made before it in the same cycle.
-        mark_obstacles: departure 4 (see the module docstring).
-        position_trail: departure 5 (see the module docstring).
+        mark_obstacles: switch ``obstacle_marking`` (see the module docstring).
+        position_trail: switch ``positions_plane`` (see the module docstring).
         solo_observation: also emit ``("agents", "solo_observation")``.
         per_uav_steps: one ``step`` per UAV action instead of per cycle.
         new_cell_reward, revisit_reward, invalid_reward: the paper's reward constants.

@@ -9,7 +9,7 @@ TorchRL's ``DQNLoss`` regresses only the taken action's value, so it cannot expr
 full-vector regression; it is used here for what it does express, the textbook TD target
 (``r + gamma * max_a Q(s', a)`` with the terminal case) through its TD(0) value estimator.
 The authors' target ``r + gamma * argmax_a Q(s', a)`` (the action *index*, no terminal case,
-departure 1) has no TorchRL counterpart and is computed directly.
+switch ``td_target``) has no TorchRL counterpart and is computed directly.
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ class PaperLearner:
     much as the matmuls, and the hand-written pass skips the work that is known to be zero or
     repeated. The first layer is split into the map plane's inputs and the rest: the map plane
     is the same in every observation (``map_plane``, the environment's obstacle map), so its
-    part is one row per network; with departure 3 it is zero in the fit, where its weights get
+    part is one row per network; with switch ``train_map_plane`` it is zero in the fit, where its weights get
     no gradient; and the targets' forward pass on the stored states shares its product with
     the first epoch's.
 
@@ -170,7 +170,7 @@ class PaperLearner:
         Returns each row's loss, averaged over the epochs (Keras' ``history``), as ``[R]``.
         """
         maps, rest = self._split(batch["observation"])
-        train_map = self.fidelity.train_map_plane != "zeros"  # departure 3 zeroes it in the fit
+        train_map = self.fidelity.train_map_plane != "zeros"  # switch ``train_map_plane`` zeroes it in the fit
         weight = (mask & rows[:, None]).to(rest.dtype)
         count = weight.sum(-1).clamp_min(1.0)
         with torch.no_grad():
@@ -232,7 +232,7 @@ class PaperLearner:
             _grad_of(p)[:, inputs].baddbmm_(a, b, beta=0.0)
 
     def recreate(self, rows: torch.Tensor) -> None:
-        """Create the networks in ``rows`` afresh (departure 6, global mode)."""
+        """Create the networks in ``rows`` afresh (switch ``global_net_reset``, global mode)."""
         self.mlp.reinitialise(rows)
         if self.optimizer is not None:
             forget_rows(self.optimizer, rows)
