@@ -12,8 +12,9 @@ import pytest
 from scipy import stats as sps
 
 from uavswarm.analysis.report import make_report
-from uavswarm.analysis.sweep import Plan, Run, paper_grid
+from uavswarm.analysis.sweep import Run, paper_grid
 from uavswarm.analysis.table import build_rows, planner_yardsticks
+from uavswarm.planners.core import Plan
 from uavswarm.task.maps import load_map
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -116,6 +117,7 @@ def write_plan(
                 "total_actions": total,
                 "cycles": -(-total // uavs),
                 "sum_path_lengths": total,
+                "invalid_actions": 0,
                 "covered": covered,
                 "optimal": optimal,
                 "bound": bound,
@@ -340,6 +342,22 @@ def test_unreadable_results_are_listed_not_fatal(tmp_path):
     assert not (tmp_path / "figures").exists()
 
 
+def test_unreadable_plans_are_listed_not_fatal(tmp_path):
+    write_run(tmp_path / "ok", ("5x5", 2, "local", "proposed"), [30, 32, 31])
+    write_plan(tmp_path / "planners" / "good" / "plan.json", "5x5", 2, "optimal", 22, optimal=True, bound=22)
+    (tmp_path / "planners" / "keys").mkdir()
+    (tmp_path / "planners" / "keys" / "plan.json").write_text('{"planner": "greedy"}')
+    (tmp_path / "planners" / "json").mkdir()
+    (tmp_path / "planners" / "json" / "plan.json").write_text("{not json")
+    write_plan(tmp_path / "planners" / "map" / "plan.json", "5x5", 2, "greedy", 30, grid=5)
+    report = make_report(tmp_path, figures=False)
+    notes = [n.removeprefix(str(tmp_path / "planners")) for n in report.notes]
+    assert notes[0].startswith("/json/plan.json: cannot read the plan file: ")
+    assert notes[1].startswith("/keys/plan.json: not a plan file (missing map, objective, total_actions")
+    assert notes[2].startswith("/map/plan.json: not a plan file (bad map: ")
+    assert read_csv(tmp_path / "table.csv")[0]["optimum"] == "22"
+
+
 def test_paper_grid_is_fifty_jobs_with_unique_directories():
     grid = paper_grid()
     assert len(grid) == 50 and len({k.label for k in grid}) == 50
@@ -348,10 +366,9 @@ def test_paper_grid_is_fifty_jobs_with_unique_directories():
 
 def test_a_heuristic_that_meets_the_bound_is_optimal_and_still_the_best_planner():
     layout = load_map("5x5", n_uavs=2)
-    starts = [list(s) for s in layout.starts]
 
     def plan(name, total, optimal=False, bound=None, objective="total_actions"):
-        return Plan(Path(name), "5x5", layout.grid, starts, name, objective, total, True, optimal, bound, None)
+        return Plan(layout, name, objective, [], total, total // 2, total, True, 0, optimal, bound, 0.1)
 
     config = {"map": "5x5", "uavs": 2, "mode": "local", "model": {"name": "proposed"}}
     rows = build_rows([Run(Path("run"), {"config": config, "map": layout.to_dict(), "runs": []})])
@@ -361,8 +378,9 @@ def test_a_heuristic_that_meets_the_bound_is_optimal_and_still_the_best_planner(
         plan("sweep", 37),
         plan("optimal", 21, optimal=True, bound=11, objective="makespan"),  # bound in cycles: not a total
     ]
-    y = planner_yardsticks(plans, rows)[0][("5x5", 2)]
+    y = planner_yardsticks({Path(f"{i}/plan.json"): p for i, p in enumerate(plans)}, rows)[0][("5x5", 2)]
     assert (y.optimum, y.optimum_plan.planner, y.lower_bound) == (22, "optimal", 22)
     assert y.best.planner == "greedy" and y.ratio(y.best.total_actions) == 1.0
-    y = planner_yardsticks([plan("greedy", 25, bound=18), plans[2]], rows)[0][("5x5", 2)]  # no proof: a bound
+    no_proof = {Path("greedy/plan.json"): plan("greedy", 25, bound=18), Path("sweep/plan.json"): plans[2]}
+    y = planner_yardsticks(no_proof, rows)[0][("5x5", 2)]  # no proof: only a bound
     assert y.optimum is None and y.lower_bound == 18 and y.best.planner == "greedy"

@@ -45,10 +45,22 @@ def best_episode(episodes: list[dict], plans: dict[int, list[list[int]]]) -> dic
     return {"episode": best["episode"], "total_actions": best["total_actions"], "actions": plans[best["episode"]]}
 
 
+def best_total(run: dict) -> int | None:
+    """Total actions of a seed's best episode (an entry of ``runs``); None when none covered the map."""
+    best = run["best"]
+    return None if best is None else best["total_actions"]
+
+
+def eval_total(run: dict) -> int | None:
+    """Total actions of a seed's greedy rollout (an entry of ``runs``); None when it did not cover the map."""
+    rollout = run["eval"]
+    return rollout["total_actions"] if rollout and rollout.get("covered") else None
+
+
 def summarise(runs: list[dict]) -> dict:
     """Mean and standard deviation over seeds of the best and the greedy total actions."""
-    best = [r["best"]["total_actions"] for r in runs if r["best"] is not None]
-    greedy = [r["eval"]["total_actions"] for r in runs if r["eval"] is not None and r["eval"]["covered"]]
+    best = [t for t in map(best_total, runs) if t is not None]
+    greedy = [t for t in map(eval_total, runs) if t is not None]
     return {"best_total_actions": mean_std(best), "eval_total_actions": mean_std(greedy)}
 
 

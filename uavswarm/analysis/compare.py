@@ -15,6 +15,7 @@ from pathlib import Path
 
 from uavswarm.analysis.sweep import scan
 from uavswarm.analysis.table import Row, build_rows, planner_yardsticks
+from uavswarm.analysis.writers import fixed, md_table, plus_minus, write_csv
 from uavswarm.errors import UavswarmError
 from uavswarm.results import mean_std
 
@@ -46,10 +47,10 @@ def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dic
     if not rows:
         raise UavswarmError(f"{dqn_dir}: no finished model=dqn runs")
     paper_rows: dict[tuple, Row] = {}
-    plans = list(found.plans)
+    plans = dict(found.plans)
     if paper_dir is not None:
         paper = scan(paper_dir)
-        plans += paper.plans
+        plans.update(paper.plans)
         for r in build_rows(paper.runs):
             if r.key.model == "proposed":
                 paper_rows[(r.key.map, r.key.uavs, _mode(r.key))] = r
@@ -84,34 +85,53 @@ def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dic
     return records
 
 
-def _cell(value, digits: int = 1) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, float):
-        return f"{value:.{digits}f}"
-    return str(value)
+def _cell(value: float | None, digits: int = 1) -> str:
+    # a count (the optimum) prints as it is; means, ratios and seconds get fixed decimals
+    return str(value) if isinstance(value, int) else fixed(value, digits, missing="-")
 
 
 def comparison_markdown(records: list[dict]) -> str:
     """The README's table: one line per configuration."""
-    lines = [
-        "| map | UAVs | mode | optimum | paper best | paper greedy | DQN greedy | covering seeds | ratio | "
-        "within 1.25 | training (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+    header = ["map", "UAVs", "mode", "optimum", "paper best", "paper greedy", "DQN greedy", "covering seeds",
+              "ratio", "within 1.25", "training (s)"]  # fmt: skip
+    body = []
     for r in records:
-        dqn = _cell(r["dqn_greedy_mean"])
-        if r["dqn_greedy_std"] is not None:
-            dqn += f" ± {r['dqn_greedy_std']:.1f}"
         paper_greedy = _cell(r["paper_greedy"])
         if r["paper_greedy_covered"]:
             paper_greedy += f" ({r['paper_greedy_covered']})"
-        lines.append(
-            f"| {r['map']} | {r['uavs']} | {r['mode']} | {_cell(r['optimum'])} | {_cell(r['paper_best'])} | "
-            f"{paper_greedy} | {dqn} | {r['dqn_covered']}/{r['seeds']} | {_cell(r['ratio'], 2)} | "
-            f"{'yes' if r['within_1_25'] else 'no'} | {_cell(r['train_seconds'], 0)} |"
+        body.append(
+            [
+                r["map"],
+                str(r["uavs"]),
+                r["mode"],
+                _cell(r["optimum"]),
+                _cell(r["paper_best"]),
+                paper_greedy,
+                plus_minus(r["dqn_greedy_mean"], r["dqn_greedy_std"], missing="-"),
+                f"{r['dqn_covered']}/{r['seeds']}",
+                _cell(r["ratio"], 2),
+                "yes" if r["within_1_25"] else "no",
+                _cell(r["train_seconds"], 0),
+            ]
         )
     met = sum(r["within_1_25"] for r in records)
-    lines.append("")
-    lines.append(f"{met} of {len(records)} configurations within {TARGET} times the optimum on every seed.")
-    return "\n".join(lines) + "\n"
+    summary = f"{met} of {len(records)} configurations within {TARGET} times the optimum on every seed."
+    return "\n".join([*md_table(header, body), "", summary]) + "\n"
+
+
+def write_comparison(dqn_dir: str | Path, paper_dir: str | Path | None = None) -> str:
+    """Write ``comparison.csv`` and ``comparison.md`` into ``dqn_dir``; return the Markdown.
+
+    Raises :class:`UavswarmError` when a directory does not exist or ``dqn_dir`` holds no
+    finished ``model=dqn`` run.
+    """
+    dqn_dir = Path(dqn_dir)
+    paper_dir = None if paper_dir is None else Path(paper_dir)
+    for d in (dqn_dir, paper_dir):
+        if d is not None and not d.is_dir():
+            raise UavswarmError(f"{d}: no such directory")
+    records = comparison_records(dqn_dir, paper_dir)
+    text = comparison_markdown(records)
+    write_csv(dqn_dir / "comparison.csv", COLUMNS, records)
+    (dqn_dir / "comparison.md").write_text(text)
+    return text

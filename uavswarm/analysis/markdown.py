@@ -8,11 +8,8 @@ from pathlib import Path
 from uavswarm.analysis.stats import ALPHA
 from uavswarm.analysis.sweep import JobKey, Scan, paper_grid
 from uavswarm.analysis.table import Row, Yardstick, config_label, metric_values
+from uavswarm.analysis.writers import fixed, md_table, plus_minus
 from uavswarm.results import mean_std
-
-
-def _fmt(value: float | None, digits: int = 1) -> str:
-    return "–" if value is None else f"{value:.{digits}f}"
 
 
 def _val(value: float | str) -> float | None:
@@ -27,17 +24,12 @@ def _cell(values: list[int], n_seeds: int, ratio: float | None = None) -> str:
     s = mean_std(values)
     if not s["n"]:
         return f"none (0/{n_seeds})"
-    text = _fmt(s["mean"]) + (f" ± {_fmt(s['std'])}" if s["std"] is not None else "")
+    text = plus_minus(s["mean"], s["std"])
     if s["n"] < n_seeds:
         text += f" ({s['n']}/{n_seeds})"  # seeds that count, when some did not cover the map
     if ratio is not None:
         text += f" [×{ratio:.2f}]"
     return text
-
-
-def _md_table(header: list[str], body: list[list[str]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return lines + ["| " + " | ".join(cells) + " |" for cells in body]
 
 
 def paper_layout(rows: Sequence[Row], metric: str, yardsticks: dict[tuple[str, int], Yardstick]) -> list[str]:
@@ -62,7 +54,7 @@ def paper_layout(rows: Sequence[Row], metric: str, yardsticks: dict[tuple[str, i
                 values = metric_values(row, metric)
                 cells.append(_cell(values, len(row.seeds), y.ratio(mean_std(values)["mean"])))
         body.append(cells)
-    return _md_table(header, body)
+    return md_table(header, body)
 
 
 def planners_section(rows: Sequence[Row], yardsticks: dict[tuple[str, int], Yardstick]) -> list[str]:
@@ -86,7 +78,7 @@ def planners_section(rows: Sequence[Row], yardsticks: dict[tuple[str, int], Yard
         if y.optimum is not None:
             optimum = f"{y.optimum} ({y.optimum_plan.planner})"
         else:
-            optimum = f"≥ {_fmt(y.lower_bound)}" if y.lower_bound is not None else "unknown"
+            optimum = f"≥ {fixed(y.lower_bound)}" if y.lower_bound is not None else "unknown"
         planner = "–"
         if y.best is not None:
             ratio = y.ratio(y.best.total_actions)
@@ -102,7 +94,7 @@ def planners_section(rows: Sequence[Row], yardsticks: dict[tuple[str, int], Yard
             else:
                 cells.append("–")
         body.append(cells)
-    return _md_table(header, body)
+    return md_table(header, body)
 
 
 SIGNIFICANT = {True: "yes", False: "no", "": "n/a"}
@@ -115,7 +107,7 @@ def _stat_row(r: dict, group: str, n: str, digits: int) -> list[str]:
         str(r["uavs"]),
         group,
         n,
-        _fmt(_val(r["statistic"]), digits),
+        fixed(_val(r["statistic"]), digits),
         _p(r["p_value"]),
         SIGNIFICANT[r["significant"]],
         r["note"].removeprefix("n/a: "),
@@ -130,19 +122,19 @@ def statistics_section(records: list[dict], metric: str) -> list[str]:
         return [r for r in records if r["metric"] == metric and r["test"] == test]
 
     lines += ["", f"**Shapiro-Wilk** (normality of each distribution; significant = not normal at alpha {ALPHA})", ""]
-    lines += _md_table(
+    lines += md_table(
         ["Map", "UAVs", "Configuration", "n", "W", "p", "significant", "note"],
         [_stat_row(r, r["group"], str(r["n"]), 3) for r in of("shapiro")],
     )
     if of("kruskal"):
         lines += ["", "**Kruskal-Wallis** (configurations of one map and swarm size)", ""]
-        lines += _md_table(
+        lines += md_table(
             ["Map", "UAVs", "Configurations", "n", "H", "p", "significant", "note"],
             [_stat_row(r, r["group"], str(r["n"]), 3) for r in of("kruskal")],
         )
     if of("tukey"):
         lines += ["", "**Tukey HSD** (pairs; difference = mean of the first − mean of the second)", ""]
-        lines += _md_table(
+        lines += md_table(
             ["Map", "UAVs", "Pair", "n", "difference", "p", "significant", "note"],
             [_stat_row(r, f"{r['group']} vs {r['other']}", f"{r['n']}+{r['n_other']}", 1) for r in of("tukey")],
         )

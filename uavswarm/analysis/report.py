@@ -15,7 +15,6 @@ and writes into ``SWEEP_DIR``:
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +32,7 @@ from uavswarm.analysis.table import (
     planner_yardsticks,
     table_records,
 )
+from uavswarm.analysis.writers import write_csv
 from uavswarm.errors import UavswarmError
 
 STATS_COLUMNS = [
@@ -105,14 +105,6 @@ def statistics_records(rows: Sequence[Row]) -> list[dict]:
 
 
 # ---------------------------------------------------------------------------- the report
-def _write_csv(path: Path, columns: list[str], records: list[dict]) -> Path:
-    with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(records)
-    return path
-
-
 def _safe(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
 
@@ -140,11 +132,11 @@ def make_report(directory: str | Path, figures: bool = True) -> Report:
     report.missing = [k for k in paper_grid() if k not in present]
     if not set(PAPER_MODELS) & {r.key.model for r in rows}:
         report.missing = []  # a sweep of other models: the paper's grid is not what it set out to run
-    report.files["table"] = _write_csv(
+    report.files["table"] = write_csv(
         directory / "table.csv", TABLE_COLUMNS, table_records(rows, yardsticks, directory)
     )
     stats = statistics_records(rows)
-    report.files["stats"] = _write_csv(directory / "stats.csv", STATS_COLUMNS, stats)
+    report.files["stats"] = write_csv(directory / "stats.csv", STATS_COLUMNS, stats)
     pictures = _figures(directory, rows, yardsticks) if figures else {}
     report.files.update({f"figure:{caption}": path for caption, path in pictures.items()})
     text = markdown(directory, rows, found, yardsticks, stats, pictures, report.missing, report.notes)

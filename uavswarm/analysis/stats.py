@@ -17,8 +17,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from itertools import combinations
 
-from scipy import stats as sps
-
 ALPHA = 0.1  # the paper's significance level
 
 Values = Sequence[float]
@@ -35,6 +33,14 @@ class TestResult:
     def significant(self, alpha: float = ALPHA) -> bool | None:
         """``p < alpha``, or None where the test did not apply."""
         return None if self.p_value is None else self.p_value < alpha
+
+
+def _scipy_stats():
+    # scipy.stats takes about a second to import; the report's modules import this one for ALPHA
+    # and TestResult, so it loads only when a test actually runs (``--help`` stays instant)
+    from scipy import stats
+
+    return stats
 
 
 def _na(note: str) -> TestResult:
@@ -59,6 +65,7 @@ def shapiro_wilk(values: Values) -> TestResult:
         return _na(f"needs at least 3 values, got {len(values)}")
     if _all_equal(values):
         return _na("all values are equal")
+    sps = _scipy_stats()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the small-sample accuracy warning; n is reported beside it
         res = sps.shapiro(values)
@@ -72,6 +79,7 @@ def kruskal_wallis(groups: Mapping[str, Values]) -> TestResult:
         return _na(f"needs at least 2 non-empty groups, got {len(samples)}")
     if _all_equal([v for vals in samples.values() for v in vals]):
         return _na("all values are equal")
+    sps = _scipy_stats()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = sps.kruskal(*samples.values())
@@ -91,6 +99,7 @@ def tukey_hsd(groups: Mapping[str, Values]) -> dict[tuple[str, str], TestResult]
     pooled_zero = bool(usable) and all(_all_equal(v) for v in usable.values())
     result = None
     if len(usable) >= 2 and not pooled_zero:
+        sps = _scipy_stats()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             result = sps.tukey_hsd(*usable.values())

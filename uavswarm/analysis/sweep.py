@@ -8,7 +8,8 @@ model, as ``mode=local``: 5 maps x 2 models x (1 + 2 x 2) swarms = 50 jobs.
 :func:`scan` walks a directory of ``uavswarm.train`` runs (any depth: a multirun sweep, a tree
 of single runs, or a mix) and returns the finished runs, the job directories without
 ``results.json`` (still running, failed or killed), the files it could not read, and the
-``plan.json`` files of classical planners found anywhere beneath.
+``plan.json`` files of classical planners found anywhere beneath (read by
+:func:`uavswarm.planners.plan_file.read_plan`, the one reader of that format).
 """
 
 from __future__ import annotations
@@ -20,14 +21,14 @@ from typing import Any, NamedTuple
 
 import yaml
 
+from uavswarm.planners.core import Plan
+from uavswarm.planners.plan_file import PLAN_FILE, PlanFileError, read_plan
 from uavswarm.results import RESULTS_FILE
 from uavswarm.task.maps import PAPER_MAPS
 
 PAPER_UAVS = (1, 2, 3)
 MODES = ("local", "global")
 PAPER_MODELS = ("proposed", "puente2022")
-PLAN_FILE = "plan.json"
-PLAN_KEYS = ("map", "planner", "total_actions", "covered")
 
 
 class JobKey(NamedTuple):
@@ -78,34 +79,13 @@ class Run:
 
 
 @dataclass
-class Plan:
-    """One classical planner's output (``plan.json``, written by ``python -m uavswarm.plan``)."""
-
-    path: Path
-    map_name: str
-    grid: list[str]
-    starts: list[list[int]]
-    planner: str
-    objective: str  # what ``optimal`` and ``bound`` are about: total_actions, makespan, sum_of_lengths
-    total_actions: int | None
-    covered: bool
-    optimal: bool
-    bound: float | None
-    actions: list[list[int]] | None
-
-    @property
-    def uavs(self) -> int:
-        return len(self.starts)
-
-
-@dataclass
 class Scan:
     """Everything :func:`scan` found under a directory."""
 
     runs: list[Run] = field(default_factory=list)
     incomplete: list[tuple[Path, JobKey | None]] = field(default_factory=list)
     unreadable: list[tuple[Path, str]] = field(default_factory=list)
-    plans: list[Plan] = field(default_factory=list)
+    plans: dict[Path, Plan] = field(default_factory=dict)  # by the path of their plan.json
 
 
 def _check_results(results: Any) -> None:
@@ -128,30 +108,6 @@ def _job_key_from_hydra(job_dir: Path) -> JobKey | None:
         return None
 
 
-def _read_plan(path: Path) -> Plan:
-    data = json.loads(path.read_text())
-    if not isinstance(data, dict) or not all(k in data for k in PLAN_KEYS):
-        raise ValueError(f"needs the keys {', '.join(PLAN_KEYS)}")
-    layout = data["map"]
-    if not isinstance(layout, dict) or not all(k in layout for k in ("name", "grid", "starts")):
-        raise ValueError("'map' needs name, grid and starts")
-    total = data["total_actions"]
-    bound = data.get("bound")
-    return Plan(
-        path=path,
-        map_name=str(layout["name"]),
-        grid=list(layout["grid"]),
-        starts=[list(s) for s in layout["starts"]],
-        planner=str(data["planner"]),
-        objective=str(data.get("objective") or "total_actions"),
-        total_actions=None if total is None else int(total),
-        covered=bool(data["covered"]),
-        optimal=bool(data.get("optimal", False)),
-        bound=None if bound is None else float(bound),
-        actions=data.get("actions"),
-    )
-
-
 def scan(directory: Path) -> Scan:
     """Find the runs, unfinished jobs, unreadable files and planner outputs under ``directory``."""
     found = Scan()
@@ -171,7 +127,7 @@ def scan(directory: Path) -> Scan:
             found.incomplete.append((job_dir, _job_key_from_hydra(job_dir)))
     for path in sorted(directory.rglob(PLAN_FILE)):
         try:
-            found.plans.append(_read_plan(path))
-        except (OSError, ValueError, TypeError, KeyError) as error:
-            found.unreadable.append((path, f"not a planner output ({error})"))
+            found.plans[path] = read_plan(path)
+        except PlanFileError as error:
+            found.unreadable.append((path, error.reason))
     return found

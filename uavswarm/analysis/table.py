@@ -9,13 +9,15 @@ files; :func:`table_records` flattens both into the rows of ``table.csv``.
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uavswarm.analysis.sweep import JobKey, Plan, Run, sort_key
+from uavswarm.analysis.sweep import JobKey, Run, sort_key
 from uavswarm.errors import UavswarmError
-from uavswarm.results import mean_std
+from uavswarm.planners.core import Plan
+from uavswarm.results import best_total, eval_total, mean_std
 from uavswarm.task.maps import Map
 
 # the exact planner of ``python -m uavswarm.plan`` (conf/planner/optimal.yaml): its plans give the
@@ -59,12 +61,23 @@ def config_label(key: JobKey) -> str:
 
 @dataclass
 class SeedRun:
-    """One seed of a run: its best and greedy outcomes and the episode records."""
+    """One seed of a run: its entry of ``runs`` in ``results.json`` (:mod:`uavswarm.results`)."""
 
-    seed: int
-    best: dict | None
-    eval: dict
-    episodes: list[dict]
+    record: dict
+
+    @property
+    def seed(self) -> int:
+        return int(self.record["seed"])
+
+    @property
+    def best(self) -> dict | None:
+        """The best covering training episode (``episode``, ``total_actions``, ``actions``), or None."""
+        return self.record["best"]
+
+    @property
+    def episodes(self) -> list[dict]:
+        """The training episodes' records, in order."""
+        return self.record["episodes"]
 
 
 @dataclass
@@ -80,18 +93,18 @@ class Row:
     @property
     def best_values(self) -> list[int]:
         """Best total actions of the seeds that completed an episode (the paper's figure)."""
-        return [s.best["total_actions"] for s in self.seeds if s.best is not None]
+        return [t for t in (best_total(s.record) for s in self.seeds) if t is not None]
 
     @property
     def eval_values(self) -> list[int]:
         """Total actions of the greedy rollouts that covered the map."""
-        return [s.eval["total_actions"] for s in self.seeds if s.eval and s.eval.get("covered")]
+        return [t for t in (eval_total(s.record) for s in self.seeds) if t is not None]
 
     @property
     def best_seed(self) -> SeedRun | None:
         """The seed with the lowest best total actions (the lowest seed on ties)."""
         done = [s for s in self.seeds if s.best is not None]
-        return min(done, key=lambda s: (s.best["total_actions"], s.seed)) if done else None
+        return min(done, key=lambda s: (best_total(s.record), s.seed)) if done else None
 
     @property
     def episodes(self) -> int:
@@ -154,8 +167,7 @@ def build_rows(runs: list[Run]) -> list[Row]:
                     "keep one copy of each run"
                 )
         row.dirs.append(run.path)
-        for r in run.results["runs"]:
-            row.seeds.append(SeedRun(int(r["seed"]), r["best"], r["eval"], list(r["episodes"])))
+        row.seeds += [SeedRun(r) for r in run.results["runs"]]
     for row in rows.values():
         row.seeds.sort(key=lambda s: s.seed)
     return [rows[k] for k in sorted(rows, key=sort_key)]
@@ -177,10 +189,13 @@ class Yardstick:
         return value / self.optimum
 
 
-def planner_yardsticks(plans: list[Plan], rows: list[Row]) -> tuple[dict[tuple[str, int], Yardstick], list[str]]:
+def planner_yardsticks(
+    plans: Mapping[Path, Plan], rows: list[Row]
+) -> tuple[dict[tuple[str, int], Yardstick], list[str]]:
     """Per ``(map name, UAVs)`` of the rows: the optimum and the best heuristic plan.
 
-    A plan matches a row by map name and number of UAVs (``len(starts)``). A plan whose grid or
+    ``plans`` maps each ``plan.json`` to its plan (as :func:`uavswarm.analysis.sweep.scan` finds
+    them). A plan matches a row by map name and number of UAVs (its starts). A plan whose grid or
     starts differ from the runs' map of that name is not comparable: it is left out and named in
     the returned notes. Only plans whose ``objective`` is ``total_actions`` prove an optimum or
     a lower bound of the paper's metric (a makespan-optimal plan is just a plan here); a covering
@@ -190,13 +205,13 @@ def planner_yardsticks(plans: list[Plan], rows: list[Row]) -> tuple[dict[tuple[s
     layouts = {(r.key.map, r.key.uavs): r.layout for r in rows}
     matched: dict[tuple[str, int], list[Plan]] = defaultdict(list)
     notes = []
-    for plan in plans:
-        where = (plan.map_name, plan.uavs)
+    for path, plan in plans.items():
+        where = (plan.map.name, len(plan.map.starts))
         layout = layouts.get(where)
         if layout is None:
             continue  # a planner run for a map or swarm size the sweep has no runs of
-        if list(plan.grid) != list(layout.grid) or [tuple(s) for s in plan.starts] != list(layout.starts):
-            notes.append(f"{plan.path}: its map {plan.map_name!r} differs from the runs' map of that name; left out")
+        if list(plan.map.grid) != list(layout.grid) or [tuple(s) for s in plan.map.starts] != list(layout.starts):
+            notes.append(f"{path}: its map {plan.map.name!r} differs from the runs' map of that name; left out")
             continue
         matched[where].append(plan)
     out = {}
@@ -204,7 +219,7 @@ def planner_yardsticks(plans: list[Plan], rows: list[Row]) -> tuple[dict[tuple[s
         y = Yardstick()
         on_total = [p for p in group if p.objective == "total_actions"]
         bounds = [p.bound for p in on_total if p.bound is not None]
-        y.lower_bound = max(bounds) if bounds else None
+        y.lower_bound = float(max(bounds)) if bounds else None
         covering = [p for p in group if p.covered and p.total_actions is not None]
         proven = [
             p

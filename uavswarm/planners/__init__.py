@@ -17,6 +17,6 @@ lock-step), :mod:`~uavswarm.planners.plan_file` (``plan.json``), :mod:`~uavswarm
 
 from uavswarm.planners.core import PLANNERS, Plan, make_plan
 from uavswarm.planners.flight import OBJECTIVES
-from uavswarm.planners.plan_file import load_plans, read_plan, write_plan
+from uavswarm.planners.plan_file import PlanFileError, load_plans, read_plan, write_plan
 
-__all__ = ["OBJECTIVES", "PLANNERS", "Plan", "load_plans", "make_plan", "read_plan", "write_plan"]
+__all__ = ["OBJECTIVES", "PLANNERS", "Plan", "PlanFileError", "load_plans", "make_plan", "read_plan", "write_plan"]

@@ -13,11 +13,11 @@ from collections.abc import Callable
 from functools import lru_cache
 
 from uavswarm.errors import MapError
+from uavswarm.task import maps
 from uavswarm.task.maps import Cell, Map
 
-# Row and column offsets of the paper's actions, in action-code order (0 north ... 3 west); the
-# environment's table would bring in torch, which planners do not need.
-MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+# The task's moves without hover (code 4): a planner's walk moves a UAV onto a neighbour every action.
+MOVES = maps.MOVES[:4]
 UNREACHABLE = -1
 
 

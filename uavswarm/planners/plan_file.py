@@ -25,6 +25,14 @@ PLAN_FILE = "plan.json"
 FIGURES = ("total_actions", "cycles", "sum_path_lengths", "invalid_actions", "covered", "optimal", "bound", "seconds")
 
 
+class PlanFileError(UavswarmError):
+    """A ``plan.json`` that cannot be read or is not a plan; ``reason`` says why, without the source."""
+
+    def __init__(self, source: str, reason: str):
+        super().__init__(f"{source}: {reason}")
+        self.reason = reason
+
+
 def plan_to_dict(plan: Plan) -> dict:
     """The JSON form of ``plan``."""
     return {
@@ -37,14 +45,25 @@ def plan_to_dict(plan: Plan) -> dict:
 
 
 def plan_from_dict(data: dict, source: str = "plan") -> Plan:
-    """The :class:`Plan` of a JSON form (its map validated again)."""
+    """The :class:`Plan` of a JSON form (its map validated again).
+
+    Raises:
+        PlanFileError: a key is missing or the map is not a valid map.
+    """
+    if not isinstance(data, dict):
+        raise PlanFileError(source, "not a plan file (not a JSON object)")
     missing = [key for key in ("map", "planner", "objective", *FIGURES, "actions") if key not in data]
     if missing:
-        raise UavswarmError(f"{source}: not a plan file (missing {', '.join(missing)})")
+        raise PlanFileError(source, f"not a plan file (missing {', '.join(missing)})")
     layout = data["map"]
-    starts = layout["starts"]
+    if not isinstance(layout, dict) or not all(key in layout for key in ("name", "grid", "starts")):
+        raise PlanFileError(source, "not a plan file (its map needs name, grid and starts)")
+    try:
+        plan_map = make_map(layout["name"], layout["grid"], len(layout["starts"]), layout["starts"])
+    except (UavswarmError, TypeError) as error:  # TypeError: a grid or starts of the wrong JSON type
+        raise PlanFileError(source, f"not a plan file (bad map: {error})") from None
     return Plan(
-        map=make_map(layout["name"], layout["grid"], len(starts), starts),
+        map=plan_map,
         planner=data["planner"],
         objective=data["objective"],
         actions=data["actions"],
@@ -58,14 +77,18 @@ def write_plan(directory: str | Path, plan: Plan) -> Path:
 
 
 def read_plan(path: str | Path) -> Plan:
-    """Read a ``plan.json`` (or the one inside a run directory)."""
+    """Read a ``plan.json`` (or the one inside a run directory).
+
+    Raises:
+        PlanFileError: the file cannot be read, is not JSON or is not a plan.
+    """
     path = Path(path)
     if path.is_dir():
         path = path / PLAN_FILE
     try:
         data = json.loads(path.read_text())
-    except (OSError, ValueError) as error:
-        raise UavswarmError(f"cannot read plan file {path}: {error}") from None
+    except (OSError, ValueError) as error:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        raise PlanFileError(str(path), f"cannot read the plan file: {error}") from None
     return plan_from_dict(data, str(path))
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from torchrl.data import Categorical
 from torchrl.modules import QValueActor
 
-from uavswarm.config import TrainConfig
+from uavswarm.rl.config import TrainConfig
 from uavswarm.rl.nets import EgocentricView, SeedBatchedMLP, SwarmQNetwork
 from uavswarm.task.env import CoverageEnv
 

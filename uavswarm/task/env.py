@@ -18,11 +18,12 @@ Semantics follow the authors' code as docs/reproduction.md describes them ("Epis
 Two quirks of the authors' code that shape what the UAVs observe are options here (the training
 config's ``fidelity`` switches set them):
 
-* ``mark_obstacles`` (switch ``obstacle_marking``): after the first cycle of an episode obstacle cells are marked
-  in the visited plane, so in the first cycle ``U`` still counts them. Off: the visited plane holds
-  visited free cells only and ``U`` counts free cells only.
-* ``position_trail`` (switch ``positions_plane``): the positions plane becomes the OR, over the UAVs, of the
-  snapshot with only that UAV's move applied, so with 2+ UAVs old positions are never cleared.
+* ``mark_obstacles`` (switch ``obstacle_marking``): after the first cycle of an episode obstacle
+  cells are marked in the visited plane, so in the first cycle ``U`` still counts them. Off: the
+  visited plane holds visited free cells only and ``U`` counts free cells only.
+* ``position_trail`` (switch ``positions_plane``): the positions plane becomes the OR, over the
+  UAVs, of the snapshot with only that UAV's move applied, so with 2+ UAVs old positions are
+  never cleared.
 
 ``per_uav_steps=True`` makes every ``step`` one UAV's action (UAV ``t mod n`` at step ``t``)
 instead of a whole cycle: the authors' code trains after every single action and the next UAV
@@ -35,6 +36,10 @@ episode's return is ``coverage_bonus * (cells covered) - step_cost * (total acti
 
 ``solo_observation=True`` adds ``("agents", "solo_observation")``: the snapshot with only that
 UAV's move applied, the "next state" the authors' code stores (switch ``next_state``).
+
+The module is longer than the others because these semantics are one state machine: the specs,
+the per-action dynamics, the snapshot, the observation planes and the checkpointed state share
+the same tensors and are easier to check together than split.
 """
 
 from __future__ import annotations
