@@ -156,7 +156,7 @@ def _unreachable(layout: Map, starts: list[Cell]) -> list[Cell]:
     queue = deque(starts)
     while queue:
         row, col = queue.popleft()
-        for dr, dc in ((-1, 0), (0, 1), (1, 0), (0, -1)):
+        for dr, dc in MOVES[:4]:
             nxt = (row + dr, col + dc)
             if nxt not in seen and layout.is_free(*nxt):
                 seen.add(nxt)
