@@ -133,9 +133,14 @@ def make_map(name: str, grid: Sequence[str], n_uavs: int = 1, starts: Sequence[S
 def _start_cells(name: str, layout: Map, n_uavs: int, starts: Sequence[Sequence[int]] | None) -> list[Cell]:
     if starts is None:
         starts = [(0, 0)]
+    shape = "one [row, col] pair or a list of them, e.g. [[0,0],[4,4]]"
+    if isinstance(starts, (str, bytes)) or not isinstance(starts, Sequence):
+        raise MapError(f"{name}: map.starts must be {shape}, got {starts!r}")
     starts = list(starts)
     if len(starts) == 2 and all(isinstance(v, int) for v in starts):
         starts = [starts]  # a single [row, col] pair
+    if not starts or not all(isinstance(s, Sequence) and not isinstance(s, (str, bytes)) for s in starts):
+        raise MapError(f"{name}: map.starts must be {shape}, got {starts!r}")
     if len(starts) not in (1, n_uavs):
         raise MapError(f"{name}: {len(starts)} start cells given for {n_uavs} UAV(s); give one or one per UAV")
     cells = []
