@@ -2,10 +2,11 @@
 prints it and exits 2); nothing reaches torch."""
 
 import pytest
-from conftest import compose_dict
 
 from uavswarm.config import train_config_from_dict
 from uavswarm.errors import UavswarmError
+
+from conftest import compose_dict
 
 
 @pytest.mark.parametrize(
