@@ -26,7 +26,9 @@ hydra:
   job:
     chdir: false
   run:
-    dir: outputs/train/${map.name}_${uavs}uav_${mode.name}_${model.name}/${now:%Y-%m-%d_%H-%M-%S}
+    # one folder per distinct configuration (config_id: a hash of every key but progress and
+    # checkpoint_every): the same command resumes an unfinished run and skips a finished one
+    dir: outputs/train/${map.name}_${uavs}uav_${mode.name}_${model.name}/${config_id:}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${map.name}_${uavs}uav_${mode.name}_${model.name}
+    subdir: ${map.name}_${uavs}uav_${mode.name}_${model.name}_${config_id:}

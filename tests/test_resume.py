@@ -91,6 +91,14 @@ def test_sigkill_then_the_same_command_resumes_to_the_same_results(tmp_path, arg
     cfg = make_config(*args)
     expected = as_json(train(cfg, tmp_path / "whole", learner(cfg.kind).algorithm_class()))
     assert json.loads((tmp_path / "run" / "results.json").read_text()) == expected
+    # TensorBoard holds every episode once: the steps the killed process logged after its last
+    # checkpoint are not doubled
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(tmp_path / "run" / "tensorboard" / "seed_0"))
+    events.Reload()
+    steps = [e.step for e in events.Scalars("train/total_actions")]
+    assert steps == list(range(len(expected["runs"][0]["episodes"])))
 
 
 def test_sigterm_saves_a_checkpoint_and_stops_with_one_line(tmp_path):

@@ -6,6 +6,8 @@ the command line first so that every user mistake is one line on stderr and exit
 
 from __future__ import annotations
 
+import hashlib
+import json
 import sys
 from pathlib import Path
 
@@ -35,9 +37,27 @@ def check_group_choices(argv: list[str], groups: list[str]) -> None:
                 exit_on_user_error(UavswarmError(f"unknown {key} {choice!r}: choose one of {options}"))
 
 
+# Keys that cannot change a run's results: runs differing only in them share a folder.
+NOT_IN_CONFIG_ID = ("hydra", "progress", "checkpoint_every")
+
+
+def config_id(*, _root_) -> str:
+    """A short hash of the job's composed config, so that every distinct configuration gets its
+    own run folder (a sweep over any key, named in the folder or not, loses no job)."""
+    values = {
+        key: OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
+        for key in _root_
+        if key not in NOT_IN_CONFIG_ID
+        for node in [_root_[key]]
+    }
+    return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:8]
+
+
 def register_resolvers() -> None:
-    """``${stem:PATH}``: a file's name without its suffix (map files name their runs)."""
+    """``${stem:PATH}``: a file's name without its suffix (map files name their runs);
+    ``${config_id:}``: :func:`config_id`."""
     OmegaConf.register_new_resolver("stem", lambda path: Path(str(path)).stem, replace=True)
+    OmegaConf.register_new_resolver("config_id", config_id, replace=True)
 
 
 def guard(argv: list[str] | None = None, groups: list[str] | None = None) -> None:

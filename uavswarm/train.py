@@ -28,19 +28,23 @@ def main(cfg: DictConfig) -> float | None:
     try:
         config = train_config_from_dict(OmegaConf.to_container(cfg, resolve=True))
         out_dir = Path(HydraConfig.get().runtime.output_dir)
-        if (out_dir / RESULTS_FILE).exists():
-            # a finished job of an interrupted sweep, or a run directory reused by hand: keep it
-            print(f"skipping: {out_dir / RESULTS_FILE} exists")
-            return read_results(out_dir)["summary"]["best_total_actions"]["mean"]
         # torch and torchrl load only for a valid config
         from uavswarm.algorithms import learner
         from uavswarm.rl.experiment import train
+        from uavswarm.rl.outputs import config_record
+        from uavswarm.rl.run_lock import RunLock
 
-        resuming = (out_dir / CHECKPOINT_FILE).exists()
-        if resuming:
-            print(f"resuming from {out_dir / CHECKPOINT_FILE}")
-        started = time.perf_counter()
-        results = train(config, out_dir, learner(config.kind).algorithm_class())
+        with RunLock(out_dir):
+            if (out_dir / RESULTS_FILE).exists():
+                # a finished job of an interrupted sweep, or a run directory reused by hand: keep it
+                finished = finished_results(out_dir, config_record(config))
+                print(f"skipping: {out_dir / RESULTS_FILE} exists")
+                return finished["summary"]["best_total_actions"]["mean"]
+            resuming = (out_dir / CHECKPOINT_FILE).exists()
+            if resuming:
+                print(f"resuming from {out_dir / CHECKPOINT_FILE}")
+            started = time.perf_counter()
+            results = train(config, out_dir, learner(config.kind).algorithm_class())
     except UavswarmError as error:
         exit_on_user_error(error)
     # wall-clock time stays out of results.json, which the same command reproduces exactly
@@ -50,6 +54,24 @@ def main(cfg: DictConfig) -> float | None:
     print(summary_text(results, out_dir))
     print(f"training took {seconds:.1f} s" + (" (since the resume)" if resuming else ""))
     return results["summary"]["best_total_actions"]["mean"]
+
+
+def finished_results(out_dir: Path, config: dict) -> dict:
+    """The finished ``results.json`` in ``out_dir``, if it was written by ``config``."""
+    try:
+        results = read_results(out_dir)
+        recorded = results["config"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise UavswarmError(
+            f"{out_dir / RESULTS_FILE} cannot be read ({type(error).__name__}); delete it to train again"
+        ) from None
+    if recorded != config:
+        differ = [k for k in sorted(set(recorded) | set(config)) if recorded.get(k) != config.get(k)]
+        raise UavswarmError(
+            f"{out_dir / RESULTS_FILE} holds a run of another configuration (differs in {', '.join(differ)}); "
+            "choose another run directory"
+        )
+    return results
 
 
 def summary_text(results: dict, out_dir: Path) -> str:

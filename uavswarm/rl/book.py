@@ -3,12 +3,18 @@ of the finished ones (what ``results.json`` lists per episode)."""
 
 from __future__ import annotations
 
+import math
 import time
 
 import torch
 from tensordict import TensorDict
 
 from uavswarm.errors import UavswarmError
+
+
+def _finite(value: float) -> float | None:
+    """``None`` for a diverged (non-finite) figure: results.json is strict JSON."""
+    return value if math.isfinite(value) else None
 
 
 class EpisodeBook:
@@ -71,7 +77,7 @@ class EpisodeBook:
                 "invalid_actions": int(final["invalid_actions"][s]),
                 "return": float(self.returns[s]),
                 "epsilon": float(epsilon[s]),
-                "loss": float(self.loss_sum[s] / max(int(self.loss_count[s]), 1)),
+                "loss": _finite(float(self.loss_sum[s] / max(int(self.loss_count[s]), 1))),
             }
             self.records[s].append(record)
             self.plans[s][self.episode[s]] = plan

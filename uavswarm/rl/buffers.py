@@ -11,7 +11,7 @@ after every single UAV action.
 
 Memories are indexed by UAV in local mode and in the authors' global mode (one memory per UAV
 feeding the shared network); the paper's text gives the global network one collective memory
-(``collective=True``, departure 8), which receives every UAV's transitions in order.
+(``collective=True``, switch ``global_memory``), which receives every UAV's transitions in order.
 """
 
 from __future__ import annotations
@@ -32,6 +32,11 @@ class RowLayout:
     ``RowLayout(observation=(C, H, W), action=(), reward=(1,))`` lays a row out as
     ``[observation (C*H*W columns) | action (1) | reward (1)]``. A field of shape ``()`` takes
     one column and decodes without a trailing dimension.
+
+    Attributes:
+        shapes: field name -> shape, in row order.
+        slices: field name -> its columns.
+        width: columns per row.
     """
 
     def __init__(self, **fields: Sequence[int]):
@@ -82,8 +87,9 @@ def make_fifos(
 ) -> tuple[list[list[ReplayBuffer]], list[list[torch.Generator]]]:
     """``n_memories`` FIFOs per seed, ``[seed][memory]``, and the generators that sample them.
 
-    Memory ``m`` of seed ``s`` samples from the stream ``(s, MEMORY_SAMPLING, m)``; the generators
-    are returned too because the buffers do not save their state.
+    Memory ``m`` of seed ``s`` samples from the stream ``(s, MEMORY_SAMPLING, m)``. The generators
+    are returned so that a checkpoint can save and restore them in place (``ReplayBuffer.load_state_dict``
+    would swap in a new generator object).
     """
     generators = [
         [torch.Generator().manual_seed(derive_seed(s, MEMORY_SAMPLING, m)) for m in range(n_memories)] for s in seeds

@@ -14,6 +14,7 @@ resumed run's ``results.json`` is identical to an uninterrupted one's.
 
 from __future__ import annotations
 
+import shutil
 import signal
 from pathlib import Path
 
@@ -58,12 +59,15 @@ class Experiment:
             total_frames=-1,
             auto_register_policy_transforms=False,
         )
-        self.loggers = make_loggers(cfg, self.out_dir)
         self.step = 0
         self.stop_signal: int | None = None
         self.checkpoint_path = self.out_dir / CHECKPOINT_FILE
-        if self.checkpoint_path.exists():
-            self.load(load_checkpoint(self.checkpoint_path))
+        state = load_checkpoint(self.checkpoint_path) if self.checkpoint_path.exists() else None
+        if state is not None:
+            shutil.rmtree(self.out_dir / "tensorboard", ignore_errors=True)  # its history is logged again
+        self.loggers = make_loggers(cfg, self.out_dir)
+        if state is not None:
+            self.load(state)
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
@@ -77,6 +81,7 @@ class Experiment:
             "book": self.book.state_dict(),
             "algorithm": self.algorithm.state_dict(),
             "torch_rng": torch.get_rng_state(),
+            "logged": [logger.history for logger in self.loggers],
         }
 
     def load(self, state: dict) -> None:
@@ -94,6 +99,8 @@ class Experiment:
         self.book.load_state_dict(state["book"])
         self.algorithm.load_state_dict(state["algorithm"])
         torch.set_rng_state(state["torch_rng"])
+        for logger, history in zip(self.loggers, state["logged"]):
+            logger.log_history(history)
 
     def save(self) -> None:
         save_checkpoint(self.checkpoint_path, self.state_dict())

@@ -18,18 +18,46 @@ from uavswarm.task.env import CoverageEnv
 from uavswarm.task.plots import paths_figure, save_figure
 
 
-def make_loggers(cfg: TrainConfig, out_dir: Path) -> list:
+class SeedLogger:
+    """A seed's TensorBoard run (TorchRL's logger) that remembers the scalars it logged.
+
+    A resumed run starts its TensorBoard files afresh and logs that history again, so that the
+    steps logged after the last checkpoint by the killed process are neither lost nor doubled.
+    """
+
+    def __init__(self, out_dir: Path, seed: int):
+        self.logger = get_logger(
+            "tensorboard", logger_name=str(out_dir / "tensorboard"), experiment_name=f"seed_{seed}"
+        )
+        self.history: list[tuple[str, float, int]] = []
+
+    def log_scalar(self, name: str, value: float, step: int) -> None:
+        self.history.append((name, float(value), int(step)))
+        self.logger.log_scalar(name, float(value), step=step)
+
+    def log_history(self, history: list) -> None:
+        for name, value, step in history:
+            self.log_scalar(name, value, step)
+
+    def log_hparams(self, hparams: dict) -> None:
+        self.logger.log_hparams(hparams)
+
+    @property
+    def experiment(self):
+        """The ``SummaryWriter`` (figures)."""
+        return self.logger.experiment
+
+
+def make_loggers(cfg: TrainConfig, out_dir: Path) -> list[SeedLogger]:
     """One TensorBoard run per seed, so that the seeds' curves overlay."""
-    return [
-        get_logger("tensorboard", logger_name=str(out_dir / "tensorboard"), experiment_name=f"seed_{s}")
-        for s in cfg.seeds
-    ]
+    return [SeedLogger(out_dir, s) for s in cfg.seeds]
 
 
 def log_episode(logger, record: dict, agent_steps_per_s: float) -> None:
     step = record["episode"]
     for key in ("total_actions", "coverage", "return", "epsilon", "loss", "invalid_actions"):
-        logger.log_scalar(f"train/{key}", float(record[key]), step=step)
+        if record[key] is not None:  # a diverged loss is recorded as null
+            logger.log_scalar(f"train/{key}", float(record[key]), step=step)
     logger.log_scalar("time/agent_steps_per_s", agent_steps_per_s, step=step)
 
 

@@ -71,7 +71,10 @@ class DQNLearner:
         transitions ``best`` ``[R, K]`` of the rows in ``have``); returns each row's loss ``[R]``."""
         per_row = self.loss(batch)["loss"].mean(-1)  # mean over the batch, one loss per row
         if best is not None and self.model.imitation > 0:
-            per_row = per_row + self.model.imitation * self.margin_loss(best) * have
+            # rows without a best episode get an all-masked dummy batch whose margin is NaN: select,
+            # not multiply, so that the reported loss stays finite (its gradient is 0 either way)
+            margin = torch.where(have, self.margin_loss(best), 0.0)
+            per_row = per_row + self.model.imitation * margin
         self.optimizer.zero_grad()
         per_row.sum().backward()  # rows do not share weights: each gets its own gradient
         clip_per_row(self.mlp.parameters(), self.model.grad_clip)
