@@ -59,12 +59,10 @@ def main(cfg: DictConfig) -> float | None:
 def finished_results(out_dir: Path, config: dict) -> dict:
     """The finished ``results.json`` in ``out_dir``, if it was written by ``config``."""
     try:
-        results = read_results(out_dir)
-        recorded = results["config"]
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        raise UavswarmError(
-            f"{out_dir / RESULTS_FILE} cannot be read ({type(error).__name__}); delete it to train again"
-        ) from None
+        results = read_results(out_dir)  # validated against the schema
+    except UavswarmError as error:
+        raise UavswarmError(f"{error}; delete it to train again") from None
+    recorded = results["config"]
     if recorded != config:
         differ = [k for k in sorted(set(recorded) | set(config)) if recorded.get(k) != config.get(k)]
         raise UavswarmError(

@@ -7,7 +7,9 @@ the networks of all UAVs of all seeds in one call.
 
 from __future__ import annotations
 
+import itertools
 import math
+import pickle
 from collections.abc import Sequence
 
 import torch
@@ -216,11 +218,26 @@ def save_swarm(qnet: SwarmQNetwork, path) -> None:
 
 
 def load_swarm(path) -> tuple[SwarmQNetwork, dict]:
-    """Rebuild the networks saved by :func:`save_swarm`; returns ``(network, metadata)``."""
-    saved = torch.load(path, map_location="cpu", weights_only=True)
-    mlp = SeedBatchedMLP(saved["seeds"], saved["sizes"], saved["hidden_activation"], saved["output"],
-                         saved["nets_per_seed"])  # fmt: skip
+    """Rebuild the networks saved by :func:`save_swarm`; returns ``(network, metadata)``.
+
+    Read with ``weights_only=True`` (a crafted file runs no code), and the declared layer sizes
+    are checked against the saved tensors before anything is allocated from them."""
+    try:
+        saved = torch.load(path, map_location="cpu", weights_only=True)
+        seeds, sizes, per_seed = saved["seeds"], saved["sizes"], saved["nets_per_seed"]
+        state = saved["state_dict"]
+        rows = len(seeds) * per_seed
+        expected = {}
+        for k, (a, b) in enumerate(itertools.pairwise(sizes)):
+            expected[f"mlp.weights.{k}"] = (rows, a, b)
+            expected[f"mlp.biases.{k}"] = (rows, 1, b)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, KeyError, TypeError) as error:
+        raise UavswarmError(f"{path}: not a networks file of uavswarm ({type(error).__name__})") from None
+    found = {k: tuple(v.shape) for k, v in state.items() if torch.is_tensor(v)}
+    if found != expected:
+        raise UavswarmError(f"{path}: its tensors do not match the layer sizes it declares ({sizes})")
+    mlp = SeedBatchedMLP(seeds, sizes, saved["hidden_activation"], saved["output"], per_seed)
     view = EgocentricView(*saved["view"]) if saved.get("view") else None
     qnet = SwarmQNetwork(mlp, saved["n_uavs"], view=view, identity=saved.get("identity", False))
-    qnet.load_state_dict(saved["state_dict"])
+    qnet.load_state_dict(state)
     return qnet, {k: v for k, v in saved.items() if k != "state_dict"}

@@ -58,6 +58,28 @@ from uavswarm.task.rewards import PAPER_REWARDS
 DEFAULT_MAX_CYCLES = 1000
 
 
+# The largest map the environment takes (256 x 256), and the memory its state and the
+# collector's copies of it may need: past either, one clear line instead of minutes of building
+# and a failed allocation.
+MAX_CELLS = 65_536
+MAX_STATE_BYTES = 8 * 2**30
+
+
+def check_size(height: int, width: int, n_uavs: int, replicas: int) -> None:
+    """Refuse a map or batch too large to hold, before anything is allocated."""
+    cells = height * width
+    if cells > MAX_CELLS:
+        raise UavswarmError(f"a {height}x{width} map has {cells} cells; the environment takes at most {MAX_CELLS}")
+    # per replica and UAV: 4 observation planes of float32 in the observation, the next
+    # observation, the solo observation and the collector's copy of each
+    need = replicas * n_uavs * 4 * cells * 4 * 6
+    if need > MAX_STATE_BYTES:
+        raise UavswarmError(
+            f"{replicas} replicas of {n_uavs} UAVs on {cells} cells need about {need / 2**30:.1f} GiB of "
+            f"observations; at most {MAX_STATE_BYTES / 2**30:.0f} GiB (fewer seeds, environments or UAVs)"
+        )
+
+
 class CoverageEnv(EnvBase):
     """Complete-coverage path planning for ``n_uavs`` UAVs on a grid, ``batch_size[0]`` replicas.
 
@@ -113,6 +135,7 @@ class CoverageEnv(EnvBase):
             raise UavswarmError(f"reward must be paper or coverage, got {reward!r}")
         if not isinstance(max_cycles, int) or max_cycles < 1:
             raise UavswarmError(f"max_cycles must be a positive integer, got {max_cycles!r}")
+        check_size(len(grid), max((len(r) for r in grid), default=0), n_uavs, batch_size[0])
         layout = make_map("grid", list(grid), n_uavs, starts)
         super().__init__(device=device, batch_size=batch_size)
         self.layout = layout
@@ -142,18 +165,17 @@ class CoverageEnv(EnvBase):
 
     # ------------------------------------------------------------------ setup
     def _build_tables(self) -> None:
-        H, W, dev = self.height, self.width, self.device
+        H, W, L, A, dev = self.height, self.width, self.n_cells, self.n_actions, self.device
         free = torch.tensor([[c == "." for c in row] for row in self.layout.grid], device=dev)
         self._free = free.flatten()  # [L]
-        nxt = torch.empty(self.n_cells, self.n_actions, dtype=torch.long, device=dev)
-        valid = torch.zeros(self.n_cells, self.n_actions, dtype=torch.bool, device=dev)
-        for cell in range(self.n_cells):
-            r, c = divmod(cell, W)
-            for a in range(self.n_actions):
-                dr, dc = MOVES[a]
-                ok = self.layout.is_free(r + dr, c + dc) and self.layout.is_free(r, c)
-                valid[cell, a] = ok
-                nxt[cell, a] = (r + dr) * W + (c + dc) if ok else cell
+        cell = torch.arange(L, device=dev)
+        moves = torch.tensor(MOVES[:A], device=dev)  # [A, 2] (row, col) offsets
+        row = cell[:, None] // W + moves[:, 0]  # [L, A] target row and column
+        col = cell[:, None] % W + moves[:, 1]
+        inside = (row >= 0) & (row < H) & (col >= 0) & (col < W)
+        target = row.clamp(0, H - 1) * W + col.clamp(0, W - 1)
+        valid = inside & self._free[target] & self._free[:, None]
+        nxt = torch.where(valid, target, cell[:, None])
         self._next_cell = nxt  # [L, A] flat target cell (the cell itself when invalid)
         self._valid = valid  # [L, A]
         self._starts = torch.tensor([r * W + c for r, c in self.layout.starts], device=dev)  # [n]
@@ -363,6 +385,13 @@ class CoverageEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         actions = tensordict.get(("agents", "action"))  # [S, n]
         n = self.n_uavs
+        bad = (actions < 0) | (actions >= self.n_actions)
+        if bad.any():  # a negative code would index the move table from its end
+            row, uav = bad.nonzero()[0].tolist()
+            raise UavswarmError(
+                f"UAV {uav} of replica {row}, cycle {int(self._cycles[row])}: action {int(actions[row, uav])} "
+                f"is not a move (0 north, 1 east, 2 south, 3 west{', 4 hover' if self.n_actions == 5 else ''})"
+            )
         if self.per_uav_steps:
             if self._turn == 0:
                 self._begin_cycle()

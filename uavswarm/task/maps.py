@@ -23,6 +23,9 @@ PAPER_MAPS = ("5x5", "6x6", "7x7", "8x8", "9x9")
 
 # Row and column offsets of the actions: 0 north (row-1), 1 east, 2 south, 3 west, 4 hover.
 MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1), (0, 0))
+# Past this a map is refused before it is parsed (the environment takes at most 256 x 256, see
+# ``uavswarm.task.env.MAX_CELLS``; the planners the whole range).
+MAX_MAP_CELLS = 1024 * 1024
 
 Cell = tuple[int, int]
 
@@ -117,6 +120,9 @@ def make_map(name: str, grid: Sequence[str], n_uavs: int = 1, starts: Sequence[S
     """
     if not isinstance(n_uavs, int) or isinstance(n_uavs, bool) or n_uavs < 1:
         raise MapError(f"the number of UAVs must be a positive integer, got {n_uavs!r}")
+    size = sum(len(row) for row in grid or [])
+    if size > MAX_MAP_CELLS:
+        raise MapError(f"{name}: {size} cells; maps have at most {MAX_MAP_CELLS} (1024 x 1024)")
     grid = parse_grid("\n".join(grid or []), name)
     layout = Map(name, grid, [])
     if layout.free_cells == 0:

@@ -37,6 +37,14 @@ def replay(layout: Map, actions: Sequence[Sequence[int]], **env_options) -> Repl
     n = len(layout.starts)
     if len(actions) != n:
         raise UavswarmError(f"the plan has {len(actions)} action lists for {n} UAV(s)")
+    codes = 5 if env_options.get("hover") else 4
+    for i, flight in enumerate(actions):
+        for k, code in enumerate(flight):
+            if isinstance(code, bool) or not isinstance(code, int) or not 0 <= code < codes:
+                raise UavswarmError(
+                    f"UAV {i}, step {k}: action {code!r} is not a move (0 north, 1 east, 2 south, 3 west"
+                    f"{', 4 hover' if codes == 5 else ''})"
+                )
     cycles = max((len(a) for a in actions), default=0)
     env_options.setdefault("max_cycles", max(cycles, 1))
     env = CoverageEnv(layout.grid, n, (1,), starts=layout.starts, **env_options)
