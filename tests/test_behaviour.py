@@ -29,9 +29,19 @@ CASES = {
     "puente2022_global": (*PAPER, "model=puente2022", "mode=global"),
     "textbook_local": (*PAPER, "model=proposed", "mode=local", "fidelity=textbook"),
     "textbook_global": (*PAPER, "model=proposed", "mode=global", "fidelity=textbook"),
-    "dqn_global": ("model=dqn", "map=6x6", "uavs=2", "mode=global", "seeds=[0,1]", "model.frames=200",
-                   "model.eval_every=100", "model.learning_starts=50", "model.envs_per_seed=4", "max_cycles=60"),
-}  # fmt: skip
+    "dqn_global": (
+        "model=dqn",
+        "map=6x6",
+        "uavs=2",
+        "mode=global",
+        "seeds=[0,1]",
+        "model.frames=200",
+        "model.eval_every=100",
+        "model.learning_starts=50",
+        "model.envs_per_seed=4",
+        "max_cycles=60",
+    ),
+}
 
 
 def run_case(name: str, out: Path) -> dict:

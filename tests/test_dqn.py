@@ -90,8 +90,14 @@ def test_dqn_requires_the_default_fidelity():
         make_config("model=dqn", "fidelity.td_target=max_value")
 
 
-FAST = ("model=dqn", "map=5x5", "max_cycles=60", "model.learning_starts=64", "model.batch_size=32",
-        "model.envs_per_seed=4")  # fmt: skip
+FAST = (
+    "model=dqn",
+    "map=5x5",
+    "max_cycles=60",
+    "model.learning_starts=64",
+    "model.batch_size=32",
+    "model.envs_per_seed=4",
+)
 
 
 def test_a_seed_alone_equals_the_same_seed_in_a_batch(tmp_path):
@@ -105,8 +111,16 @@ def test_a_seed_alone_equals_the_same_seed_in_a_batch(tmp_path):
 
 
 def test_dqn_learns_a_covering_greedy_policy_on_5x5(tmp_path):
-    cfg = make_config("model=dqn", "map=5x5", "max_cycles=60", "uavs=1", "mode=global", "seeds=[0]",
-                      "model.frames=1500", "model.eval_every=100")  # fmt: skip
+    cfg = make_config(
+        "model=dqn",
+        "map=5x5",
+        "max_cycles=60",
+        "uavs=1",
+        "mode=global",
+        "seeds=[0]",
+        "model.frames=1500",
+        "model.eval_every=100",
+    )
     results = train(cfg, tmp_path / "r", DQNAlgorithm)
     greedy, best = results["runs"][0]["eval"], results["runs"][0]["best"]
     assert greedy["covered"]

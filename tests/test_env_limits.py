@@ -78,6 +78,7 @@ def test_networks_whose_declared_sizes_do_not_match_their_tensors_are_refused(tm
 
 
 def test_bench_refuses_zero_threads():
-    proc = subprocess.run([sys.executable, "-m", "uavswarm.bench", "env", "--threads", "0"], capture_output=True,
-                          text=True, timeout=120)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "uavswarm.bench", "env", "--threads", "0"], capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 2 and "--threads must be at least 1, got 0" in proc.stderr

@@ -25,8 +25,17 @@ from conftest import make_config
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "RL_WARNINGS": "0", "PYTHONWARNINGS": "ignore"}
 PAPER = ("map=5x5", "uavs=2", "seeds=[0,1]", "episodes=3", "max_cycles=60")
-DQN = ("model=dqn", "map=5x5", "uavs=2", "seeds=[0,1]", "model.frames=120", "model.eval_every=40",
-       "model.learning_starts=30", "model.envs_per_seed=4", "max_cycles=60")  # fmt: skip
+DQN = (
+    "model=dqn",
+    "map=5x5",
+    "uavs=2",
+    "seeds=[0,1]",
+    "model.frames=120",
+    "model.eval_every=40",
+    "model.learning_starts=30",
+    "model.envs_per_seed=4",
+    "max_cycles=60",
+)
 CASES = {
     "paper_local": (*PAPER, "mode=local"),
     "paper_global": (*PAPER, "mode=global"),
@@ -61,8 +70,9 @@ def command(*overrides, out):
 
 
 def start_and_stop_after_a_checkpoint(args, out: Path, sig: int) -> subprocess.CompletedProcess:
-    proc = subprocess.Popen(command(*args, out=out), cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        command(*args, out=out), cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     deadline = time.monotonic() + 300
     while not (out / CHECKPOINT_FILE).exists():
         assert proc.poll() is None, proc.communicate()

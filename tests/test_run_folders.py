@@ -18,8 +18,9 @@ TINY = ("map=5x5", "uavs=1", "episodes=1", "max_cycles=30", "seeds=[0]", "progre
 
 
 def train(*args):
-    return subprocess.run([sys.executable, "-m", "uavswarm.train", *args], cwd=ROOT, env=ENV, capture_output=True,
-                          text=True, timeout=600)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "uavswarm.train", *args], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=600
+    )
 
 
 def learning_rates(sweep_dir: Path) -> list[float]:

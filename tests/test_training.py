@@ -61,8 +61,17 @@ def test_results_schema_and_plans_replay_exactly(tmp_path):
         eps = [e["epsilon"] for e in run_["episodes"]]
         assert eps == pytest.approx([0.49, 0.49 * 0.93, 0.49 * 0.93**2])
         for e in run_["episodes"]:
-            assert set(e) == {"episode", "total_actions", "cycles", "covered", "coverage", "invalid_actions",
-                              "return", "epsilon", "loss"}  # fmt: skip
+            assert set(e) == {
+                "episode",
+                "total_actions",
+                "cycles",
+                "covered",
+                "coverage",
+                "invalid_actions",
+                "return",
+                "epsilon",
+                "loss",
+            }
             assert e["covered"] == (e["coverage"] == 1.0)
             assert e["cycles"] <= 80 and (e["covered"] or e["cycles"] == 80)
             assert 2 * (e["cycles"] - 1) < e["total_actions"] <= 2 * e["cycles"]
@@ -136,6 +145,14 @@ def test_the_shared_network_fits_after_each_stored_transition(tmp_path, monkeypa
         return original(self, batch, mask, rows)
 
     monkeypatch.setattr(PaperLearner, "update", spy)
-    run(tmp_path, "c", "mode=global", "seeds=[0]", "episodes=1", "max_cycles=5",
-        "fidelity.global_memory=collective", "fidelity.next_state=after_cycle")  # fmt: skip
+    run(
+        tmp_path,
+        "c",
+        "mode=global",
+        "seeds=[0]",
+        "episodes=1",
+        "max_cycles=5",
+        "fidelity.global_memory=collective",
+        "fidelity.next_state=after_cycle",
+    )
     assert sizes == list(range(1, 11))  # 5 cycles x 2 UAVs into one collective memory

@@ -124,9 +124,13 @@ class Experiment:
                 data = data[:, 0]  # [rows]: one UAV action (the paper's global mode) or one cycle
                 nxt = data["next"]
                 for i in algo.acting_uavs(self.step):
-                    book.record_action(i, data["cycles"][:, 0], data["agents", "action"][:, i],
-                                       nxt["agents", "reward"][:, i, 0],
-                                       nxt["agents", "acted"][:, i] & ~book.finished)  # fmt: skip
+                    book.record_action(
+                        i,
+                        data["cycles"][:, 0],
+                        data["agents", "action"][:, i],
+                        nxt["agents", "reward"][:, i, 0],
+                        nxt["agents", "acted"][:, i] & ~book.finished,
+                    )
                 algo.on_step(self.step, data, book)
                 if self.step % per_cycle:
                     continue

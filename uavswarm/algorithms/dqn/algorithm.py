@@ -34,17 +34,31 @@ from uavswarm.rl.parts import N_ACTIONS, make_actor, make_env, make_qnet
 
 def env_options(model: DQNConfig) -> dict:
     """Textbook observations (no obstacle marking, no trail) and the DQN's own reward."""
-    return dict(own_position_plane=model.own_position_plane, mark_obstacles=False, position_trail=False,
-                reward=model.reward, step_cost=model.step_cost, coverage_bonus=model.coverage_bonus,
-                frontier_mask=model.explore == "frontier")  # fmt: skip
+    return dict(
+        own_position_plane=model.own_position_plane,
+        mark_obstacles=False,
+        position_trail=False,
+        reward=model.reward,
+        step_cost=model.step_cost,
+        coverage_bonus=model.coverage_bonus,
+        frontier_mask=model.explore == "frontier",
+    )
 
 
 def make_policy(cfg: TrainConfig, qnet: SwarmQNetwork, env):
     """Greedy over the masked Q-values, then epsilon-greedy per environment (set by the loop)."""
     model: DQNConfig = cfg.model
     prefer = ("agents", "frontier_mask") if model.explore == "frontier" else None
-    explorer = PerSeedEGreedy(cfg.seeds, N_ACTIONS, model.epsilon_start, 1.0, 0.0, masked=model.masked,
-                              envs_per_seed=qnet.envs_per_seed, prefer_key=prefer)  # fmt: skip
+    explorer = PerSeedEGreedy(
+        cfg.seeds,
+        N_ACTIONS,
+        model.epsilon_start,
+        1.0,
+        0.0,
+        masked=model.masked,
+        envs_per_seed=qnet.envs_per_seed,
+        prefer_key=prefer,
+    )
     return TensorDictSequential(make_actor(qnet, masked=model.masked), explorer.to(cfg.device)), explorer
 
 
@@ -89,9 +103,20 @@ class DQNAlgorithm(Algorithm):
         self.policy, self.explorer = make_policy(cfg, acting, self.env)
         self.learner = DQNLearner(self.qnet, model)
         obs_shape = self.env.full_observation_spec["agents", "observation"].shape[2:]
-        self.memories = EpisodeMemories(cfg.seeds, n, E, model.buffer_size, obs_shape, N_ACTIONS, limit, model.gamma,
-                                        collective=cfg.mode == "global", team_reward=model.team_reward,
-                                        n_steps=model.n_steps, device=cfg.device)  # fmt: skip
+        self.memories = EpisodeMemories(
+            cfg.seeds,
+            n,
+            E,
+            model.buffer_size,
+            obs_shape,
+            N_ACTIONS,
+            limit,
+            model.gamma,
+            collective=cfg.mode == "global",
+            team_reward=model.team_reward,
+            n_steps=model.n_steps,
+            device=cfg.device,
+        )
         self.records: list[list[dict]] = [[] for _ in range(S)]  # each seed's episodes, in the order they end
         self.best: list[dict | None] = [None] * S  # each seed's best covering episode, with its plan
         self.kept = KeptPolicies(cfg, self.qnet, limit)
@@ -122,10 +147,13 @@ class DQNAlgorithm(Algorithm):
         if self.memories.smallest() >= max(model.learning_starts, 1):
             R = self.qnet.mlp.rows
             for _ in range(model.updates_per_cycle):
-                losses = self.learner.update(self.memories.sample(model.batch_size),
-                                             *self.memories.sample_best(model.batch_size))  # fmt: skip
-                book.record_loss(losses.reshape(S, -1).repeat_interleave(self.rows_per_seed, 0),
-                                 torch.ones(S * self.rows_per_seed, R // S, dtype=torch.bool))  # fmt: skip
+                losses = self.learner.update(
+                    self.memories.sample(model.batch_size), *self.memories.sample_best(model.batch_size)
+                )
+                book.record_loss(
+                    losses.reshape(S, -1).repeat_interleave(self.rows_per_seed, 0),
+                    torch.ones(S * self.rows_per_seed, R // S, dtype=torch.bool),
+                )
         if cycle % model.eval_every == 0 or cycle == model.frames:
             self.kept.evaluate(cycle, loggers)
 

@@ -181,8 +181,9 @@ class PaperLearner:
                 if epoch:
                     product = self._rest_product(rest)  # the weights have changed
                 bias = self._map_term(maps) if train_map else self.mlp.biases[0]
-                losses.append(self._fit_step(maps if train_map else None, rest, product.add_(bias), targets,
-                                             weight, count, rows))  # fmt: skip
+                losses.append(
+                    self._fit_step(maps if train_map else None, rest, product.add_(bias), targets, weight, count, rows)
+                )
         return torch.stack(losses).mean(0)
 
     def _fit_step(self, maps, rest, z, targets, weight, count, rows) -> torch.Tensor:
