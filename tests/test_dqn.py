@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from uavswarm.algorithms.dqn.algorithm import DQNAlgorithm, episode_limit, epsilon_at
-from uavswarm.algorithms.dqn.config import DQNConfig
+from uavswarm.algorithms.dqn.config import preset
 from uavswarm.algorithms.dqn.learner import DQNLearner, clip_per_row
 from uavswarm.errors import UavswarmError
 from uavswarm.rl.experiment import train
@@ -16,7 +16,7 @@ from conftest import make_config
 
 
 def test_epsilon_anneals_then_spreads_over_a_ladder_of_environments():
-    model = DQNConfig(frames=1000, epsilon_start=0.5, epsilon_end=0.1, epsilon_fraction=0.5, epsilon_spread=3.0)
+    model = preset(frames=1000, epsilon_start=0.5, epsilon_end=0.1, epsilon_fraction=0.5, epsilon_spread=3.0)
     eps = epsilon_at(model, 0, 4)
     assert eps.tolist() == pytest.approx([0.5, 0.5**2, 0.5**3, 0.5**4])
     assert epsilon_at(model, 250, 1).item() == pytest.approx(0.3)
@@ -70,7 +70,7 @@ def transitions(bound, steps=1.0):
 @pytest.mark.parametrize("bound_on", [False, True])
 def test_target_uses_the_masked_max_stops_at_coverage_and_rises_to_the_bound(bound_on):
     qnet = SwarmQNetwork(SeedBatchedMLP([0], [4, 8, 4], "relu", "linear"), 1)
-    learner = DQNLearner(qnet, DQNConfig(gamma=0.5, double=False, return_bound=bound_on))
+    learner = DQNLearner(qnet, preset(gamma=0.5, double=False, return_bound=bound_on))
     nxt, mask, batch = transitions(bound=float("-inf"), steps=2.0)
     target = learner.loss.value_estimator.value_estimate(batch.clone(False)).squeeze(-1)
     with torch.no_grad():
@@ -132,7 +132,7 @@ def test_dqn_learns_a_covering_greedy_policy_on_5x5(tmp_path):
 
 def test_margin_loss_is_zero_only_when_the_best_move_leads_by_the_margin():
     qnet = SwarmQNetwork(SeedBatchedMLP([0], [4, 4], "relu", "linear"), 1)
-    learner = DQNLearner(qnet, DQNConfig(margin=0.8))
+    learner = DQNLearner(qnet, preset(margin=0.8))
     with torch.no_grad():
         qnet.mlp.weights[0].zero_()
         qnet.mlp.biases[0][0, 0] = torch.tensor([1.0, 0.5, 0.0, 3.0])  # Q for every state

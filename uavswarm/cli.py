@@ -53,11 +53,18 @@ def config_id(*, _root_) -> str:
     return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()[:8]
 
 
+def dqn_default(key: str):
+    """``${dqn_default:KEY}``: the value of ``KEY`` in ``conf/model/dqn.yaml`` (the sweep's
+    per-case budget table falls back to the model's own values without repeating them)."""
+    return OmegaConf.load(CONF_DIR / "model" / "dqn.yaml")[key]
+
+
 def register_resolvers() -> None:
     """``${stem:PATH}``: a file's name without its suffix (map files name their runs);
-    ``${config_id:}``: :func:`config_id`."""
+    ``${config_id:}``: :func:`config_id`; ``${dqn_default:KEY}``: :func:`dqn_default`."""
     OmegaConf.register_new_resolver("stem", lambda path: Path(str(path)).stem, replace=True)
     OmegaConf.register_new_resolver("config_id", config_id, replace=True)
+    OmegaConf.register_new_resolver("dqn_default", dqn_default, replace=True)
 
 
 def guard(argv: list[str] | None = None, groups: list[str] | None = None) -> None:

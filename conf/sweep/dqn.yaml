@@ -28,11 +28,11 @@ budget:
   9x9_3uav_local: {frames: 3000, envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3}
   9x9_3uav_global: {frames: 6000, envs_per_seed: 48}
 model:
-  frames: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.frames,3000}
-  envs_per_seed: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.envs_per_seed,16}
-  epsilon_fraction: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.epsilon_fraction,0.5}
-  epsilon_end: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.epsilon_end,0.2}
-  imitation: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.imitation,1.0}
+  frames: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.frames,${dqn_default:frames}}
+  envs_per_seed: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.envs_per_seed,${dqn_default:envs_per_seed}}
+  epsilon_fraction: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.epsilon_fraction,${dqn_default:epsilon_fraction}}
+  epsilon_end: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.epsilon_end,${dqn_default:epsilon_end}}
+  imitation: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.imitation,${dqn_default:imitation}}
 hydra:
   sweep:
     dir: outputs/dqn

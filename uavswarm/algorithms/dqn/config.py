@@ -3,7 +3,10 @@ once, in that file."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+import yaml
 
 from uavswarm.errors import UavswarmError
 from uavswarm.task.rewards import Rewards
@@ -12,43 +15,46 @@ from uavswarm.validation import build, check_range, choice, hidden_sizes, intege
 
 @dataclass(frozen=True)
 class DQNConfig:
-    """The DQN system: textbook targets, a target network, masking, self-imitation."""
+    """The DQN system: textbook targets, a target network, masking, self-imitation.
 
-    name: str = "dqn"
-    hidden: list[int] = field(default_factory=lambda: [256, 256])
-    hidden_activation: str = "relu"
-    lr: float = 5e-4
-    gamma: float = 0.98
-    double: bool = True
-    loss: str = "smooth_l1"
-    tau: float = 0.01
-    buffer_size: int = 50_000
-    batch_size: int = 128
-    learning_starts: int = 500
-    updates_per_cycle: int = 1
-    grad_clip: float = 10.0
-    frames: int = 3_000
-    epsilon_start: float = 0.5
-    epsilon_end: float = 0.2
-    epsilon_fraction: float = 0.5
-    masked: bool = True
-    own_position_plane: bool = True
-    reward: str = "coverage"
-    step_cost: float = 1.0
-    coverage_bonus: float = 1.0
-    eval_every: int = 250
-    envs_per_seed: int = 16
-    epsilon_spread: float = 7.0
-    episode_cycles: int = 0
-    return_bound: bool = True
-    team_reward: bool = True
-    view: str = "egocentric"
-    explore: str = "frontier"
-    imitation: float = 1.0
-    margin: float = 0.8
-    uav_identity: bool = True
-    n_steps: int = 1
-    rewards: Rewards = field(default_factory=Rewards)
+    The fields have no defaults: ``conf/model/dqn.yaml`` holds every value, documented once
+    (:func:`preset` reads it)."""
+
+    name: str
+    hidden: list[int]
+    hidden_activation: str
+    lr: float
+    gamma: float
+    double: bool
+    loss: str
+    tau: float
+    buffer_size: int
+    batch_size: int
+    learning_starts: int
+    updates_per_cycle: int
+    grad_clip: float
+    frames: int
+    epsilon_start: float
+    epsilon_end: float
+    epsilon_fraction: float
+    masked: bool
+    own_position_plane: bool
+    reward: str
+    step_cost: float
+    coverage_bonus: float
+    eval_every: int
+    envs_per_seed: int
+    epsilon_spread: float
+    episode_cycles: int
+    return_bound: bool
+    team_reward: bool
+    view: str
+    explore: str
+    imitation: float
+    margin: float
+    uav_identity: bool
+    n_steps: int
+    rewards: Rewards
 
 
 # Past these the run is a typo rather than an experiment, and would fail allocating memory.
@@ -59,10 +65,12 @@ MAX_ENVS = 4096
 def config_from_dict(values: dict) -> DQNConfig:
     """Validate a ``model`` of kind ``dqn``."""
     values = dict(values)
-    rewards = build(Rewards, values.pop("rewards", {}), "model.rewards")
-    hidden = hidden_sizes(values.pop("hidden", [256, 256]))
-    model = build(DQNConfig, values, "model")
-    model = DQNConfig(**{**model.__dict__, "hidden": hidden, "rewards": rewards})
+    missing = sorted({f.name for f in fields(DQNConfig)} - set(values))
+    if missing:
+        raise UavswarmError(f"missing key(s) in model: {', '.join(missing)} (conf/model/dqn.yaml has them all)")
+    rewards = build(Rewards, values.pop("rewards"), "model.rewards")
+    hidden = hidden_sizes(values.pop("hidden"))
+    model = build(DQNConfig, {**values, "hidden": hidden, "rewards": rewards}, "model")
     choice(model.loss, "model.loss", ("smooth_l1", "l2"))
     choice(model.explore, "model.explore", ("uniform", "frontier"))
     if model.explore == "frontier" and not model.masked:
@@ -89,3 +97,18 @@ def config_from_dict(values: dict) -> DQNConfig:
     for key in ("epsilon_start", "epsilon_end", "epsilon_fraction"):
         check_range(getattr(model, key), f"model.{key}", 0.0, 1.0)
     return model
+
+
+PRESET = Path(__file__).resolve().parents[3] / "conf" / "model" / "dqn.yaml"
+
+
+def preset_values() -> dict:
+    """The keys and values of ``conf/model/dqn.yaml`` (``kind`` left out)."""
+    values = yaml.safe_load(PRESET.read_text())
+    values.pop("kind", None)
+    return values
+
+
+def preset(**overrides) -> DQNConfig:
+    """The DQN as ``conf/model/dqn.yaml`` configures it, with ``overrides``."""
+    return replace(config_from_dict(preset_values()), **overrides)
