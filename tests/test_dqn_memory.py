@@ -142,3 +142,13 @@ def test_each_seed_keeps_its_best_covering_episode():
     mem.write(cycle_data(4, 2, 4, 0.0))  # row 1 covers in 5 cycles (10 actions): not better
     mem.close(torch.tensor([False, True, False, False]), torch.tensor([False, True, False, False]))
     assert mem.best_total == [8, None] and mem.best[0][0][0, 0].item() == 0.5
+
+
+def test_stored_row_layout():
+    mem = memories()
+    o, A = 4, 4  # obs | next obs | action reward terminal bound | mask | next mask | uav steps
+    assert mem.width == 2 * o + 6 + 2 * A
+    assert list(mem.layout.slices) == [
+        *("observation", "next_observation", "action", "reward", "terminated", "return_bound"),
+        *("action_mask", "next_action_mask", "uav", "steps_to_next_obs"),
+    ]

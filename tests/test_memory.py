@@ -1,9 +1,10 @@
-"""Replay memories: FIFO of 60, routing per UAV or collective, per-seed writes."""
+"""Replay memories: FIFO of 60, routing per UAV or collective, per-seed writes; the row layout."""
 
+import pytest
 import torch
 from tensordict import TensorDict
 
-from uavswarm.rl.buffers import SwarmMemories
+from uavswarm.rl.buffers import RowLayout, SwarmMemories
 
 
 def transitions(S, tag, obs_shape=(1, 2, 2)):
@@ -75,3 +76,32 @@ def test_stored_fields_round_trip():
     data, _ = mem.batch(0)
     for key in ["observation", "action", ("next", "observation"), ("next", "reward"), ("next", "terminated")]:
         assert torch.equal(data[key][:, 0], tr[key]), key
+
+
+def test_row_layout_names_the_columns_and_decodes_views():
+    layout = RowLayout(observation=(1, 2, 2), action=(), reward=(1,))
+    assert layout.width == 6 and layout.slices["action"] == slice(4, 5) and layout.slices["reward"] == slice(5, 6)
+    obs = torch.arange(12.0).reshape(3, 1, 2, 2)
+    rows = layout.encode(observation=obs, action=torch.tensor([0, 1, 2]), reward=torch.ones(3, 1))
+    assert rows.dtype == torch.float32 and rows.shape == (3, 6)
+    assert rows[1].tolist() == [4, 5, 6, 7, 1, 1]
+    fields = layout.decode(rows)
+    assert torch.equal(fields["observation"], obs)
+    assert fields["action"].shape == (3,) and fields["reward"].shape == (3, 1)
+    fields["reward"][:, 0] = 7.0  # a view: the rows change
+    assert rows[:, 5].tolist() == [7, 7, 7]
+
+
+def test_row_layout_rejects_missing_or_misshapen_fields():
+    layout = RowLayout(observation=(1, 2, 2), reward=(1,))
+    with pytest.raises(ValueError, match="do not match"):
+        layout.encode(observation=torch.zeros(3, 1, 2, 2))
+    with pytest.raises(ValueError, match="reward"):
+        layout.encode(observation=torch.zeros(3, 1, 2, 2), reward=torch.zeros(3))
+
+
+def test_stored_row_layout_is_obs_next_obs_action_reward_terminal():
+    mem = SwarmMemories([0], 1, 60, (1, 2, 2))
+    assert list(mem.layout.slices.values()) == [slice(0, 4), slice(4, 8), slice(8, 9), slice(9, 10), slice(10, 11)]
+    mem.add(0, transitions(1, 3), torch.tensor([True]))
+    assert mem.buffers[0][0][:][0].tolist() == [3.0] * 4 + [3.5] * 4 + [3.0, 3.0, 0.0]
