@@ -63,8 +63,9 @@ class Experiment:
         self.stop_signal: int | None = None
         self.checkpoint_path = self.out_dir / CHECKPOINT_FILE
         state = load_checkpoint(self.checkpoint_path) if self.checkpoint_path.exists() else None
-        if state is not None:
-            shutil.rmtree(self.out_dir / "tensorboard", ignore_errors=True)  # its history is logged again
+        # events of an attempt that was killed: a resume logs the checkpoint's history again, a
+        # fresh start has none, so no step is ever doubled
+        shutil.rmtree(self.out_dir / "tensorboard", ignore_errors=True)
         self.loggers = make_loggers(cfg, self.out_dir)
         if state is not None:
             self.load(state)
