@@ -14,8 +14,11 @@ from scipy import stats as sps
 from uavswarm.analysis.report import make_report
 from uavswarm.analysis.sweep import Run, paper_grid
 from uavswarm.analysis.table import build_rows, planner_yardsticks
-from uavswarm.planners.core import Plan
-from uavswarm.task.maps import load_map
+from uavswarm.errors import UavswarmError
+from uavswarm.planners.check import fly_actions
+from uavswarm.planners.core import Plan, make_plan
+from uavswarm.results import make_results
+from uavswarm.task.maps import Map, load_map, make_map
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "RL_WARNINGS": "0", "PYTHONWARNINGS": "ignore"}
@@ -35,6 +38,11 @@ EVAL = {
     ("5x5", 2, "local", "proposed"): [38, None, 45, 50, None],
     ("5x5", 2, "global", "puente2022"): [61, 62, 70, 66, 64],
 }
+
+
+def lockstep(total: int, uavs: int, pattern=(1, 1, 2, 2, 3, 3, 0)) -> list[list[int]]:
+    """Action lists of ``total`` actions in lock-step cycles (the first UAVs one action ahead)."""
+    return [[pattern[k % len(pattern)] for k in range(total // uavs + (i < total % uavs))] for i in range(uavs)]
 
 
 def write_run(job_dir: Path, key, best, greedy=None) -> None:
@@ -61,17 +69,17 @@ def write_run(job_dir: Path, key, best, greedy=None) -> None:
                     "loss": 0.1,
                 }
             )
-        plan = [[1, 1, 2, 2, 3, 3, 0][: 3 + i] for i in range(uavs)]
+        g_total = g if g is not None else MAX_CYCLES * uavs
         runs.append(
             {
                 "seed": seed,
                 "episodes": episodes,
-                "best": None if b is None else {"episode": 2, "total_actions": b, "actions": plan},
+                "best": None if b is None else {"episode": 2, "total_actions": b, "actions": lockstep(b, uavs)},
                 "eval": {
-                    "total_actions": g if g is not None else MAX_CYCLES * uavs,
+                    "total_actions": g_total,
                     "covered": g is not None,
                     "coverage": 1.0 if g is not None else 0.3,
-                    "actions": plan,
+                    "actions": lockstep(g_total, uavs),
                 },
             }
         )
@@ -89,7 +97,21 @@ def write_run(job_dir: Path, key, best, greedy=None) -> None:
     }
     job_dir.mkdir(parents=True)
     (job_dir / ".hydra").mkdir()
-    (job_dir / "results.json").write_text(json.dumps({"config": config, "map": layout.to_dict(), "runs": runs}))
+    (job_dir / "results.json").write_text(json.dumps(make_results(config, layout.to_dict(), runs)))
+
+
+def plan_actions(layout: Map, total: int, covered: bool = True) -> list[list[int]]:
+    """Actions that really fly ``total`` actions on ``layout`` (every UAV starting on row 0): the
+    greedy planner's plan, after whole cycles of invalid moves north (covering), or its first
+    ``total`` actions (not covering)."""
+    base = make_plan(layout, "greedy").actions
+    n = len(base)
+    if not covered:
+        assert total % n == 0 and total < sum(map(len, base))
+        return [moves[: total // n] for moves in base]
+    extra, rest = divmod(total - sum(map(len, base)), n)
+    assert extra >= 0 and rest == 0 and all(r == 0 for r, _ in layout.starts), (total, n)
+    return [[0] * extra + moves for moves in base]
 
 
 def write_plan(
@@ -104,25 +126,34 @@ def write_plan(
     grid=None,
     objective="total_actions",
 ):
-    layout = load_map(name, n_uavs=uavs).to_dict()
+    """A plan.json whose actions replay to exactly ``total`` actions (and its other figures)."""
+    layout = load_map(name, n_uavs=uavs)
+    try:
+        flown_on = make_map(name, grid, uavs) if grid is not None else layout
+    except (UavswarmError, TypeError):
+        flown_on = layout  # a broken grid: the file is refused before its actions matter
+    actions = plan_actions(flown_on, total, covered)
+    flown = fly_actions(flown_on, actions)
+    assert (flown.total_actions, flown.covered) == (total, covered)
+    data = layout.to_dict()
     if grid is not None:
-        layout["grid"] = grid
+        data["grid"] = grid
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(
         json.dumps(
             {
-                "map": layout,
+                "map": data,
                 "planner": planner,
                 "objective": objective,
-                "total_actions": total,
-                "cycles": -(-total // uavs),
-                "sum_path_lengths": total,
-                "invalid_actions": 0,
-                "covered": covered,
+                "total_actions": flown.total_actions,
+                "cycles": flown.cycles,
+                "sum_path_lengths": flown.sum_path_lengths,
+                "invalid_actions": flown.invalid_actions,
+                "covered": flown.covered,
                 "optimal": optimal,
                 "bound": bound,
                 "seconds": 0.1,
-                "actions": [[1, 1, 2, 2] for _ in range(uavs)],
+                "actions": actions,
             }
         )
     )
@@ -144,10 +175,10 @@ def sweep(tmp_path_factory):
     write_plan(plans / "greedy" / "plan.json", "5x5", 2, "greedy", 34)
     write_plan(plans / "greedy2" / "plan.json", "5x5", 2, "boustrophedon", 36)
     write_plan(plans / "cut" / "plan.json", "5x5", 2, "lucky", 20, covered=False)  # did not cover: no yardstick
-    write_plan(plans / "bound" / "plan.json", "5x5", 1, "greedy", 26, bound=22.0)  # no proof: only a bound
+    write_plan(plans / "bound" / "plan.json", "5x5", 1, "greedy", 26, bound=22)  # no proof: only a bound
     # optimal for the makespan: neither its optimality nor its bound (in cycles) is about total actions
     write_plan(plans / "makespan" / "plan.json", "5x5", 1, "optimal", 27, optimal=True, bound=27, objective="makespan")
-    write_plan(plans / "makespan2" / "plan.json", "5x5", 2, "optimal", 40, optimal=True, bound=35, objective="makespan")
+    write_plan(plans / "makespan2" / "plan.json", "5x5", 2, "optimal", 70, optimal=True, bound=35, objective="makespan")
     other = [".....", ".....", ".....", ".....", "....."]
     write_plan(plans / "renamed" / "plan.json", "5x5", 1, "optimal", 24, optimal=True, grid=other)  # another map
     report = make_report(root)
@@ -338,7 +369,9 @@ def test_unreadable_results_are_listed_not_fatal(tmp_path):
     proc = report_cli(tmp_path, "--no-figures")
     assert proc.returncode == 0, proc.stderr
     text = (tmp_path / "report.md").read_text()
-    assert "bad/results.json: not a uavswarm results file" in text
+    assert "## Skipped files" in text
+    assert f"- {tmp_path / 'bad' / 'results.json'}: not a uavswarm results file (no 'config', 'map', 'summary')" in text
+    assert "1 file(s) skipped" in proc.stdout
     assert not (tmp_path / "figures").exists()
 
 
@@ -351,10 +384,13 @@ def test_unreadable_plans_are_listed_not_fatal(tmp_path):
     (tmp_path / "planners" / "json" / "plan.json").write_text("{not json")
     write_plan(tmp_path / "planners" / "map" / "plan.json", "5x5", 2, "greedy", 30, grid=5)
     report = make_report(tmp_path, figures=False)
-    notes = [n.removeprefix(str(tmp_path / "planners")) for n in report.notes]
-    assert notes[0].startswith("/json/plan.json: cannot read the plan file: ")
-    assert notes[1].startswith("/keys/plan.json: not a plan file (missing map, objective, total_actions")
-    assert notes[2].startswith("/map/plan.json: not a plan file (bad map: ")
+    skipped = [(str(p.relative_to(tmp_path / "planners")), why) for p, why in report.skipped]
+    assert [p for p, _ in skipped] == ["json/plan.json", "keys/plan.json", "map/plan.json"]
+    assert skipped[0][1].startswith("cannot read the plan file: ")
+    assert skipped[1][1].startswith("not a plan file (missing map, objective, total_actions")
+    assert skipped[2][1].startswith("not a plan file (bad map: ")
+    text = (tmp_path / "report.md").read_text()
+    assert "## Skipped files" in text and f"- {tmp_path / 'planners' / 'json' / 'plan.json'}: cannot read" in text
     assert read_csv(tmp_path / "table.csv")[0]["optimum"] == "22"
 
 

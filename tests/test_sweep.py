@@ -3,6 +3,7 @@
 import importlib.util
 import json
 import os
+import re
 import secrets
 import shutil
 import socket
@@ -60,7 +61,7 @@ def test_sweep_configs_expand_to_the_paper_grid(sweep, seeds, episodes, max_cycl
         key, cfg = job_config(job, sweep)
         keys.append(key)
         subdirs.add(cfg.hydra.sweep.subdir)
-        assert cfg.hydra.sweep.subdir == key.label
+        assert re.fullmatch(rf"{re.escape(key.label)}_[0-9a-f]{{8}}", cfg.hydra.sweep.subdir)  # label, config id
         assert cfg.hydra.sweep.dir == sweep_dir
         assert (list(cfg.seeds), cfg.episodes, cfg.max_cycles) == (seeds, episodes, max_cycles)
         assert cfg.threads == 1 and cfg.progress is False
@@ -118,6 +119,13 @@ def test_ray_launcher_config():
     assert launcher.ray.remote.num_cpus == 1
 
 
+def label(job_dir: Path) -> str:
+    """A sweep job's directory name without its config id (``5x5_2uav_local_proposed_1a2b3c4d``)."""
+    name, config_id = job_dir.name.rsplit("_", 1)
+    assert re.fullmatch("[0-9a-f]{8}", config_id), job_dir.name
+    return name
+
+
 def train(*args, timeout=300):
     return subprocess.run(
         [sys.executable, "-m", "uavswarm.train", "-m", *args],
@@ -156,12 +164,23 @@ def test_joblib_multirun_writes_results_and_a_rerun_skips_them(tmp_path):
     first = train(*args)
     assert first.returncode == 0, first.stderr[-2000:]
     files = sorted(tmp_path.glob("*/results.json"))
-    assert [f.parent.name for f in files] == ["5x5_1uav_local_proposed", "5x5_2uav_local_proposed"]
+    assert [label(f.parent) for f in files] == ["5x5_1uav_local_proposed", "5x5_2uav_local_proposed"]
     before = [f.read_text() for f in files]
     proc = report(tmp_path, "--no-figures")  # figures: the slow test below and test_report.py
     assert proc.returncode == 0, proc.stderr
     table = (tmp_path / "table.csv").read_text().splitlines()
     assert len(table) == 3 and table[1].startswith("5x5,1,local,proposed,1,")
+    assert "skipped" not in proc.stdout  # real training output passes every check of the readers
+    # a copy of a real results.json cut short is skipped and listed, the rest still reported
+    cut = tmp_path / "copy" / "results.json"
+    cut.parent.mkdir()
+    cut.write_text(files[0].read_text()[:500])
+    proc = report(tmp_path, "--no-figures")
+    assert proc.returncode == 0, proc.stderr
+    assert "1 file(s) skipped" in proc.stdout and f"{cut}: not valid JSON (truncated or corrupt?)" in proc.stdout
+    assert (tmp_path / "table.csv").read_text().splitlines() == table
+    assert f"- {cut}: not valid JSON" in (tmp_path / "report.md").read_text()
+    cut.unlink()
     again = train(*args)
     assert again.returncode == 0, again.stderr[-2000:]
     assert again.stdout.count("skipping") == 2
@@ -184,9 +203,9 @@ def test_quick_sweep_through_joblib(tmp_path):
     ]
     proc = train(*args)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    dirs = sorted(p.parent.name for p in tmp_path.glob("*/results.json"))
-    assert dirs == ["5x5_1uav_local_proposed", "5x5_2uav_global_proposed"]
-    results = json.loads((tmp_path / "5x5_2uav_global_proposed" / "results.json").read_text())
+    dirs = sorted(p.parent for p in tmp_path.glob("*/results.json"))
+    assert [label(d) for d in dirs] == ["5x5_1uav_local_proposed", "5x5_2uav_global_proposed"]
+    results = json.loads((dirs[1] / "results.json").read_text())
     assert results["config"]["seeds"] == [0, 1, 2] and results["config"]["mode"] == "global"
     proc = report(tmp_path)
     assert proc.returncode == 0, proc.stderr

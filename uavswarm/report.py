@@ -29,6 +29,10 @@ def main(argv: list[str] | None = None) -> int:
     except UavswarmError as error:
         exit_on_user_error(error)
     print(f"{len(report.rows)} configuration(s); {len(report.missing)} job(s) of the paper's grid missing")
+    if report.skipped:
+        print(f"{len(report.skipped)} file(s) skipped (listed in report.md):")
+        for path, why in report.skipped:
+            print(f"  {path}: {why}")
     for name in ("table", "stats", "report"):
         print(f"{name}: {report.files[name]}")
     return 0

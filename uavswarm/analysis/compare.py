@@ -6,18 +6,23 @@ and writes ``comparison.csv`` and ``comparison.md`` into ``DQN_DIR``: per map, s
 mode the proven optimum, the reproduced paper system (best training episode and greedy policy,
 means over seeds), the DQN's greedy policy (mean over the seeds that cover, and how many do), its
 ratio to the optimum (only when every seed covers) and the DQN's training time.
+
+Only validated files count: a ``results.json`` or ``plan.json`` that fails its check is skipped
+and a ``timing.json`` that is missing, truncated or bad (or counts only since a resume) leaves
+that configuration's training time unknown; each is listed under "Notes" in ``comparison.md``.
+Both files are written all or none (:func:`uavswarm.analysis.writers.staged_outputs`).
 """
 
 from __future__ import annotations
 
-import json
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from uavswarm.analysis.sweep import scan
 from uavswarm.analysis.table import Row, build_rows, planner_yardsticks
-from uavswarm.analysis.writers import fixed, md_table, plus_minus, write_csv
+from uavswarm.analysis.writers import fixed, md_table, plus_minus, staged_outputs, write_csv
 from uavswarm.errors import UavswarmError
-from uavswarm.results import mean_std
+from uavswarm.results import TIMING_FILE, ResultsError, mean_std, read_timing
 
 COLUMNS = ["map", "uavs", "mode", "optimum", "paper_best", "paper_greedy", "paper_greedy_covered",
            "dqn_greedy_mean", "dqn_greedy_std", "dqn_covered", "seeds", "ratio", "within_1_25",
@@ -25,13 +30,33 @@ COLUMNS = ["map", "uavs", "mode", "optimum", "paper_best", "paper_greedy", "pape
 TARGET = 1.25
 
 
-def _seconds(row: Row) -> float | None:
-    total = 0.0
+def _seconds(row: Row, seeds_in: dict[Path, int], notes: list[str]) -> float | None:
+    """The training time of ``row``: the sum over its run directories of their ``timing.json``;
+    None when any one is unknown (missing, unreadable, bad, resumed, or for other seeds), with a
+    note for each such file."""
+    total: float | None = 0.0
     for d in row.dirs:
-        path = d / "timing.json"
+        path = d / TIMING_FILE
         if not path.exists():
-            return None
-        total += float(json.loads(path.read_text())["train_seconds"])
+            notes.append(f"{path}: missing; the training time of {row.key.label} is unknown")
+            total = None
+            continue
+        try:
+            timing = read_timing(path)
+        except ResultsError as error:
+            notes.append(f"{error}; the training time of {row.key.label} is unknown")
+            total = None
+            continue
+        problem = None
+        if timing["resumed"]:
+            problem = f"the run was resumed: its {timing['train_seconds']:.0f} s count only since the resume"
+        elif timing["seeds"] != seeds_in.get(d):
+            problem = f"it times {timing['seeds']} seed(s) but results.json holds {seeds_in.get(d)}"
+        if problem:
+            notes.append(f"{path}: {problem}; the training time of {row.key.label} is unknown")
+            total = None
+        elif total is not None:
+            total += timing["train_seconds"]
     return total
 
 
@@ -40,21 +65,40 @@ def _mode(key) -> str:
     return key.mode if key.uavs > 1 else "any"
 
 
-def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dict]:
-    """One record per DQN configuration (columns :data:`COLUMNS`, None where unknown)."""
+@dataclass
+class Comparison:
+    """The comparison's records (columns :data:`COLUMNS`) and its notes: the files skipped or
+    not trusted, and why."""
+
+    records: list[dict]
+    notes: list[str] = field(default_factory=list)
+
+
+def compare(dqn_dir: Path, paper_dir: Path | None = None) -> Comparison:
+    """One record per DQN configuration (None where unknown), and the notes.
+
+    Raises:
+        UavswarmError: ``dqn_dir`` holds no valid finished ``model=dqn`` run.
+    """
     found = scan(dqn_dir)
+    if not found.runs:
+        raise UavswarmError(f"{dqn_dir}: no finished model=dqn runs: {found.why_no_runs()}")
     rows = [r for r in build_rows(found.runs) if r.key.model == "dqn"]
     if not rows:
         raise UavswarmError(f"{dqn_dir}: no finished model=dqn runs")
+    notes = [f"{path}: skipped: {why}" for path, why in found.skipped]
+    seeds_in = {run.path: len(run.results["runs"]) for run in found.runs}
     paper_rows: dict[tuple, Row] = {}
     plans = dict(found.plans)
     if paper_dir is not None:
         paper = scan(paper_dir)
+        notes += [f"{path}: skipped: {why}" for path, why in paper.skipped]
         plans.update(paper.plans)
         for r in build_rows(paper.runs):
             if r.key.model == "proposed":
                 paper_rows[(r.key.map, r.key.uavs, _mode(r.key))] = r
-    yardsticks, _ = planner_yardsticks(plans, rows)
+    yardsticks, planner_notes = planner_yardsticks(plans, rows)
+    notes += planner_notes
     records = []
     for row in rows:
         k = row.key
@@ -79,10 +123,15 @@ def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dic
                 "seeds": seeds,
                 "ratio": ratio,
                 "within_1_25": ratio is not None and ratio <= TARGET,
-                "train_seconds": _seconds(row),
+                "train_seconds": _seconds(row, seeds_in, notes),
             }
         )
-    return records
+    return Comparison(records, notes)
+
+
+def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dict]:
+    """One record per DQN configuration (columns :data:`COLUMNS`, None where unknown)."""
+    return compare(dqn_dir, paper_dir).records
 
 
 def _cell(value: float | None, digits: int = 1) -> str:
@@ -90,8 +139,8 @@ def _cell(value: float | None, digits: int = 1) -> str:
     return str(value) if isinstance(value, int) else fixed(value, digits, missing="-")
 
 
-def comparison_markdown(records: list[dict]) -> str:
-    """The README's table: one line per configuration."""
+def comparison_markdown(records: list[dict], notes: list[str] | tuple[str, ...] = ()) -> str:
+    """The README's table: one line per configuration; then the notes, if any."""
     header = ["map", "UAVs", "mode", "optimum", "paper best", "paper greedy", "DQN greedy", "covering seeds",
               "ratio", "within 1.25", "training (s)"]  # fmt: skip
     body = []
@@ -116,22 +165,27 @@ def comparison_markdown(records: list[dict]) -> str:
         )
     met = sum(r["within_1_25"] for r in records)
     summary = f"{met} of {len(records)} configurations within {TARGET} times the optimum on every seed."
-    return "\n".join([*md_table(header, body), "", summary]) + "\n"
+    lines = [*md_table(header, body), "", summary]
+    if notes:
+        lines += ["", "Notes:", "", *(f"- {n}" for n in notes)]
+    return "\n".join(lines) + "\n"
 
 
 def write_comparison(dqn_dir: str | Path, paper_dir: str | Path | None = None) -> str:
     """Write ``comparison.csv`` and ``comparison.md`` into ``dqn_dir``; return the Markdown.
 
-    Raises :class:`UavswarmError` when a directory does not exist or ``dqn_dir`` holds no
-    finished ``model=dqn`` run.
+    Both or neither: they are staged inside ``dqn_dir`` and moved into place together, so an
+    error leaves the previous ones untouched. Raises :class:`UavswarmError` when a directory does
+    not exist or ``dqn_dir`` holds no valid finished ``model=dqn`` run.
     """
     dqn_dir = Path(dqn_dir)
     paper_dir = None if paper_dir is None else Path(paper_dir)
     for d in (dqn_dir, paper_dir):
         if d is not None and not d.is_dir():
             raise UavswarmError(f"{d}: no such directory")
-    records = comparison_records(dqn_dir, paper_dir)
-    text = comparison_markdown(records)
-    write_csv(dqn_dir / "comparison.csv", COLUMNS, records)
-    (dqn_dir / "comparison.md").write_text(text)
+    result = compare(dqn_dir, paper_dir)
+    text = comparison_markdown(result.records, result.notes)
+    with staged_outputs(dqn_dir, ("comparison.csv", "comparison.md")) as staging:
+        write_csv(staging / "comparison.csv", COLUMNS, result.records)
+        (staging / "comparison.md").write_text(text)
     return text

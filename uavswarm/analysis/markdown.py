@@ -224,4 +224,17 @@ def markdown(
         out += [f"- {p}" + (f" ({k.label})" if k else "") for p, k in found.incomplete]
     if notes:
         out += ["", "Notes:", ""] + [f"- {n}" for n in notes]
+    out += skipped_section(found.skipped)
     return "\n".join(out) + "\n"
+
+
+def skipped_section(skipped: Sequence[tuple[Path, str]]) -> list[str]:
+    """The files read but not trusted, each with the first problem found (none: no section)."""
+    if not skipped:
+        return []
+    lines = ["", "## Skipped files", ""]
+    lines.append(
+        "Neither counted nor used as a yardstick: each file below failed its check "
+        "(unreadable or truncated, outside its schema, or a plan whose actions do not replay to its figures)."
+    )
+    return lines + [""] + [f"- {path}: {why}" for path, why in skipped]

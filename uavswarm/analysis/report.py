@@ -11,6 +11,10 @@ and writes into ``SWEEP_DIR``:
   configurations, Tukey's HSD per pair (alpha 0.1), for the best and the greedy total actions;
 - ``report.md``: the tables in the paper's layout, the statistics, the missing jobs, the figures;
 - ``figures/``: box plots, learning curves and best paths (PNG).
+
+Only validated files count (:func:`uavswarm.analysis.sweep.scan`); the others are listed in
+``report.md`` with the reason. The outputs are written all or none: into a staging folder inside
+``SWEEP_DIR`` first, then moved into place, so that a failure leaves the previous report whole.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from uavswarm.analysis.table import (
     planner_yardsticks,
     table_records,
 )
-from uavswarm.analysis.writers import write_csv
+from uavswarm.analysis.writers import staged_outputs, write_csv
 from uavswarm.errors import UavswarmError
 
 STATS_COLUMNS = [
@@ -60,6 +64,7 @@ class Report:
     files: dict[str, Path] = field(default_factory=dict)
     missing: list[JobKey] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    skipped: list[tuple[Path, str]] = field(default_factory=list)  # files not trusted: (path, why)
 
 
 # ---------------------------------------------------------------------------- statistics
@@ -109,47 +114,52 @@ def _safe(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
 
 
+OUTPUTS = ("table.csv", "stats.csv", "report.md", "figures")
+
+
 def make_report(directory: str | Path, figures: bool = True) -> Report:
     """Write ``table.csv``, ``stats.csv``, ``report.md`` and ``figures/`` into ``directory``.
 
-    Raises :class:`UavswarmError` when the directory does not exist or holds no finished run.
+    All or none: they are written into a staging folder inside ``directory`` and moved into
+    place only once every one is complete, so an error leaves the previous outputs untouched.
+
+    Raises :class:`UavswarmError` when the directory does not exist or holds no valid finished run.
     """
     directory = Path(directory)
     if not directory.is_dir():
         raise UavswarmError(f"sweep directory not found: {directory}")
     found = scan(directory)
     if not found.runs:
-        n = len(found.incomplete)
-        unfinished = f" ({n} unfinished job director{'y' if n == 1 else 'ies'})" if n else ""
         raise UavswarmError(
-            f"no finished runs in {directory}: no results.json of uavswarm.train{unfinished}; "
+            f"no finished runs in {directory}: {found.why_no_runs()}; "
             "run `make paper` or `python -m uavswarm.train -m ...` first"
         )
     rows = build_rows(found.runs)
     yardsticks, notes = planner_yardsticks(found.plans, rows)
-    report = Report(directory, rows, notes=notes + [f"{p}: {why}" for p, why in found.unreadable])
+    report = Report(directory, rows, notes=notes, skipped=list(found.skipped))
     present = {r.key for r in rows}
     report.missing = [k for k in paper_grid() if k not in present]
     if not set(PAPER_MODELS) & {r.key.model for r in rows}:
         report.missing = []  # a sweep of other models: the paper's grid is not what it set out to run
-    report.files["table"] = write_csv(
-        directory / "table.csv", TABLE_COLUMNS, table_records(rows, yardsticks, directory)
-    )
-    stats = statistics_records(rows)
-    report.files["stats"] = write_csv(directory / "stats.csv", STATS_COLUMNS, stats)
-    pictures = _figures(directory, rows, yardsticks) if figures else {}
+    with staged_outputs(directory, OUTPUTS) as staging:
+        write_csv(staging / "table.csv", TABLE_COLUMNS, table_records(rows, yardsticks, directory))
+        stats = statistics_records(rows)
+        write_csv(staging / "stats.csv", STATS_COLUMNS, stats)
+        drawn = _figures(staging / "figures", rows, yardsticks) if figures else {}
+        # the figures' paths once in place: report.md links them relative to the sweep directory
+        pictures = {caption: directory / "figures" / path.name for caption, path in drawn.items()}
+        text = markdown(directory, rows, found, yardsticks, stats, pictures, report.missing, report.notes)
+        (staging / "report.md").write_text(text)
+    report.files.update({"table": directory / "table.csv", "stats": directory / "stats.csv"})
     report.files.update({f"figure:{caption}": path for caption, path in pictures.items()})
-    text = markdown(directory, rows, found, yardsticks, stats, pictures, report.missing, report.notes)
     report.files["report"] = directory / "report.md"
-    report.files["report"].write_text(text)
     return report
 
 
-def _figures(directory: Path, rows: list[Row], yardsticks: dict) -> dict[str, Path]:
+def _figures(out_dir: Path, rows: list[Row], yardsticks: dict) -> dict[str, Path]:
     from uavswarm.analysis import figures  # matplotlib loads only when figures are drawn
 
-    out_dir = directory / "figures"
-    out_dir.mkdir(exist_ok=True)
+    out_dir.mkdir()
     files = {"best total actions": figures.box_plots(rows, yardsticks, out_dir / "best_total_actions.png")}
     for m in dict.fromkeys(r.key.map for r in rows):
         group = [r for r in rows if r.key.map == m]

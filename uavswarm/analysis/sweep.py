@@ -7,14 +7,16 @@ model, as ``mode=local``: 5 maps x 2 models x (1 + 2 x 2) swarms = 50 jobs.
 
 :func:`scan` walks a directory of ``uavswarm.train`` runs (any depth: a multirun sweep, a tree
 of single runs, or a mix) and returns the finished runs, the job directories without
-``results.json`` (still running, failed or killed), the files it could not read, and the
-``plan.json`` files of classical planners found anywhere beneath (read by
-:func:`uavswarm.planners.plan_file.read_plan`, the one reader of that format).
+``results.json`` (still running, failed or killed), the files it skipped and why, and the
+``plan.json`` files of classical planners found anywhere beneath. Nothing is trusted unread: a
+``results.json`` counts only once :func:`uavswarm.results.read_results` has validated it, a
+``plan.json`` only once :func:`uavswarm.planners.plan_file.read_plan` (the one reader of that
+format) has flown its actions again and found exactly its figures; any other file is skipped,
+with its path and the first problem, for the report to list.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -23,7 +25,7 @@ import yaml
 
 from uavswarm.planners.core import Plan
 from uavswarm.planners.plan_file import PLAN_FILE, PlanFileError, read_plan
-from uavswarm.results import RESULTS_FILE
+from uavswarm.results import RESULTS_FILE, ResultsError, read_results
 from uavswarm.task.maps import PAPER_MAPS
 
 PAPER_UAVS = (1, 2, 3)
@@ -41,7 +43,8 @@ class JobKey(NamedTuple):
 
     @property
     def label(self) -> str:
-        """The job's directory name in a sweep (``hydra.sweep.subdir`` of ``conf/config.yaml``)."""
+        """The job's name: its directory in a sweep (``hydra.sweep.subdir`` of ``conf/config.yaml``)
+        is this and the config id."""
         return f"{self.map}_{self.uavs}uav_{self.mode}_{self.model}"
 
 
@@ -84,19 +87,20 @@ class Scan:
 
     runs: list[Run] = field(default_factory=list)
     incomplete: list[tuple[Path, JobKey | None]] = field(default_factory=list)
-    unreadable: list[tuple[Path, str]] = field(default_factory=list)
+    skipped: list[tuple[Path, str]] = field(default_factory=list)  # files not trusted: (path, why)
     plans: dict[Path, Plan] = field(default_factory=dict)  # by the path of their plan.json
 
-
-def _check_results(results: Any) -> None:
-    if not isinstance(results, dict) or not isinstance(results.get("runs"), list):
-        raise ValueError("no 'runs' list")
-    c = results.get("config")
-    if not isinstance(c, dict) or not all(k in c for k in ("map", "uavs", "mode", "model")):
-        raise ValueError("no 'config' with map, uavs, mode and model")
-    for run in results["runs"]:
-        if not isinstance(run, dict) or not all(k in run for k in ("seed", "episodes", "best", "eval")):
-            raise ValueError("a run without seed, episodes, best and eval")
+    def why_no_runs(self) -> str:
+        """Why no run was found, in one line: the unfinished jobs and the first skipped results."""
+        details = []
+        if self.incomplete:
+            n = len(self.incomplete)
+            details.append(f"{n} unfinished job director{'y' if n == 1 else 'ies'}")
+        results = [(p, why) for p, why in self.skipped if p.name == RESULTS_FILE]
+        if results:
+            path, why = results[0]
+            details.append(f"{len(results)} results.json skipped, the first {path}: {why}")
+        return "no valid results.json of uavswarm.train" + (f" ({'; '.join(details)})" if details else "")
 
 
 def _job_key_from_hydra(job_dir: Path) -> JobKey | None:
@@ -109,17 +113,18 @@ def _job_key_from_hydra(job_dir: Path) -> JobKey | None:
 
 
 def scan(directory: Path) -> Scan:
-    """Find the runs, unfinished jobs, unreadable files and planner outputs under ``directory``."""
+    """Find the runs, unfinished jobs, skipped files and planner outputs under ``directory``.
+
+    A ``results.json`` or ``plan.json`` that cannot be read, is truncated, breaks its schema or
+    (a plan) does not replay to its figures goes to :attr:`Scan.skipped` with the first problem.
+    """
     found = Scan()
     directory = Path(directory)
     for path in sorted(directory.rglob(RESULTS_FILE)):
         try:
-            results = json.loads(path.read_text())
-            _check_results(results)
-        except (OSError, ValueError, TypeError, KeyError) as error:  # JSONDecodeError is a ValueError
-            found.unreadable.append((path, f"not a uavswarm results file ({error})"))
-            continue
-        found.runs.append(Run(path.parent, results))
+            found.runs.append(Run(path.parent, read_results(path)))
+        except ResultsError as error:
+            found.skipped.append((path, error.reason))
     # every Hydra job directory holds .hydra/; one without results.json has not finished
     for hydra_dir in sorted(directory.rglob(".hydra")):
         job_dir = hydra_dir.parent
@@ -129,5 +134,5 @@ def scan(directory: Path) -> Scan:
         try:
             found.plans[path] = read_plan(path)
         except PlanFileError as error:
-            found.unreadable.append((path, error.reason))
+            found.skipped.append((path, error.reason))
     return found
