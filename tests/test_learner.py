@@ -7,7 +7,7 @@ from tensordict import TensorDict
 from torch import nn
 
 from uavswarm.algorithms.paper.learner import PaperLearner, keras_mse, step_rows
-from uavswarm.config import Fidelity, ModelConfig
+from uavswarm.algorithms.paper.config import Fidelity, PaperConfig
 from uavswarm.rl.nets import SeedBatchedMLP
 
 C, H, W = 3, 2, 2
@@ -37,7 +37,7 @@ def learner(seeds, fidelity=None, output=None, **model):
     if output:
         fidelity = Fidelity(**{**fidelity.__dict__, "output": output})
     net = SeedBatchedMLP(seeds, [IN, 16, 4], "relu", fidelity.output)
-    return PaperLearner(net, ModelConfig(**{"gamma": 0.83, **model}), fidelity)
+    return PaperLearner(net, PaperConfig(**{"gamma": 0.83, **model}), fidelity)
 
 
 def test_authors_target_adds_gamma_times_the_argmax_index_and_ignores_terminals():
@@ -106,11 +106,11 @@ def reference_model(net, activation):
     ],
 )
 def test_update_equals_keras_epochs_of_an_independent_torch_model(train_map, output, activation, hidden, optimizer):
-    # the hand-written gradients against autograd on an nn.Sequential, departure 3 included
+    # the hand-written gradients against autograd on an nn.Sequential, switch train_map_plane included
     fidelity = Fidelity(train_map_plane=train_map, output=output)
     lr = 0.01 if optimizer == "sgd" else 0.001
     net = SeedBatchedMLP([0], [IN, *hidden, 4], activation, output)
-    lrn = PaperLearner(net, ModelConfig(gamma=0.83, optimizer=optimizer, lr=lr), fidelity)
+    lrn = PaperLearner(net, PaperConfig(gamma=0.83, optimizer=optimizer, lr=lr), fidelity)
     ref = reference_model(net, activation)
     b = batch(1, 10, seed=5)
     x = b["observation"][0].flatten(1)
@@ -146,7 +146,7 @@ def test_a_known_map_plane_gives_the_update_of_the_stored_one(train_map):
         b[key][:, :, 0] = plane.view(H, W)
     fidelity = Fidelity(train_map_plane=train_map)
     known, stored = (
-        PaperLearner(SeedBatchedMLP([0, 1], [IN, 16, 4], "relu", "softmax"), ModelConfig(gamma=0.83), fidelity, 4, p)
+        PaperLearner(SeedBatchedMLP([0, 1], [IN, 16, 4], "relu", "softmax"), PaperConfig(gamma=0.83), fidelity, 4, p)
         for p in (plane, None)
     )
     mask = torch.ones(2, 9, dtype=torch.bool)
@@ -196,14 +196,14 @@ def test_step_rows_on_a_fresh_rmsprop_leaves_masked_state_at_zero():
     assert torch.equal(opt.state[p]["square_avg"][1], torch.zeros(3))
 
 
-def test_departure_2_output_layer():
+def test_switch_output_softmax_layer():
     x = torch.rand(1, 5, IN)
     soft = learner([0]).mlp(x)
     linear = learner([0], output="linear").mlp(x)
     assert torch.allclose(soft, torch.softmax(linear, -1), atol=1e-6)
 
 
-def test_departure_6_recreate_draws_fresh_weights_and_forgets_optimizer_state():
+def test_switch_global_net_reset_recreate_draws_fresh_weights_and_forgets_optimizer_state():
     lrn = learner([0, 1], optimizer="rmsprop", lr=0.001)
     b = batch(2, 8)
     lrn.update(b, torch.ones(2, 8, dtype=torch.bool), torch.tensor([True, True]))
@@ -218,6 +218,6 @@ def test_departure_6_recreate_draws_fresh_weights_and_forgets_optimizer_state():
 
 def test_multiply_adds_of_the_papers_update_on_9x9():
     net = SeedBatchedMLP([0], [3 * 81, 1013, 4], "relu", "softmax")
-    lrn = PaperLearner(net, ModelConfig(), Fidelity())
+    lrn = PaperLearner(net, PaperConfig(), Fidelity())
     # PAPER's "about 90 million multiply-adds per network update"
     assert 85e6 < lrn.multiply_adds(60) < 95e6

@@ -1,5 +1,5 @@
 """The training loop end to end (in-process): seed independence, determinism, the results
-schema with replayable plans, and the wiring of the loop-level fidelity switches (6-9)."""
+schema with replayable plans, and the wiring of the loop-level fidelity switches.
 
 import pytest
 import torch
@@ -90,7 +90,7 @@ def test_results_schema_and_plans_replay_exactly(tmp_path):
     assert sorted(p.name for p in (out / "tensorboard").iterdir()) == ["seed_0", "seed_1"]
 
 
-def test_departure_6_recreates_the_global_network_after_each_episode(tmp_path, monkeypatch):
+def test_switch_global_net_reset_recreates_the_global_network_after_each_episode(tmp_path, monkeypatch):
     calls = []
     original = PaperLearner.recreate
 
@@ -107,7 +107,7 @@ def test_departure_6_recreates_the_global_network_after_each_episode(tmp_path, m
     assert calls == []
 
 
-def test_departure_8_collective_memory_only_in_global_mode():
+def test_switch_global_memory_collective_memory_only_in_global_mode():
     def collective(*overrides):
         return PaperAlgorithm(make_config(*TINY, *overrides)).memories.collective
 
@@ -116,14 +116,14 @@ def test_departure_8_collective_memory_only_in_global_mode():
     assert not collective("mode=local", "fidelity.global_memory=collective")
 
 
-def test_departure_7_own_plane_gives_four_input_planes():
+def test_switch_uav_identity_own_plane_gives_four_input_planes():
     cfg = make_config(*TINY, "fidelity.uav_identity=own_plane")
     algorithm = PaperAlgorithm(cfg)
     assert algorithm.env.n_planes == 4
     assert algorithm.qnet.mlp.sizes[0] == 4 * 25
 
 
-def test_departure_9_next_state_switch_changes_the_run(tmp_path):
+def test_switch_next_state_changes_the_run(tmp_path):
     own, _ = run(tmp_path, "own", "seeds=[0]", "episodes=2")
     after, _ = run(tmp_path, "after", "seeds=[0]", "episodes=2", "fidelity.next_state=after_cycle")
     assert own["runs"][0]["episodes"][0]["loss"] != after["runs"][0]["episodes"][0]["loss"]
