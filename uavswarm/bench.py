@@ -15,6 +15,7 @@ from pathlib import Path
 
 import torch
 
+from uavswarm.errors import UavswarmError, exit_on_user_error
 from uavswarm.task.env import CoverageEnv
 from uavswarm.task.maps import load_map
 
@@ -145,7 +146,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1)")
     args = parser.parse_args(argv)
     if args.threads < 1:
-        parser.error(f"--threads must be at least 1, got {args.threads}")  # one line, exit status 2
+        exit_on_user_error(UavswarmError(f"--threads must be at least 1, got {args.threads}"))
     torch.set_num_threads(args.threads)
     for name in args.names or BENCHMARKS:
         BENCHMARKS[name](args)
