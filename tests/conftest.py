@@ -1,7 +1,10 @@
-"""Shared test helpers: compose the real Hydra config into a TrainConfig."""
+"""Shared test helpers: compose the real Hydra config into a TrainConfig; every test starts from
+the same global random state on one thread."""
 
+import random
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
@@ -30,6 +33,18 @@ def make_config(*overrides: str) -> TrainConfig:
     return train_config_from_dict(values)
 
 
+GLOBAL_SEED = 0
+
+
 @pytest.fixture(autouse=True)
 def one_thread():
     torch.set_num_threads(1)
+
+
+@pytest.fixture(autouse=True)
+def seeded_global_rngs():
+    """Unseeded draws (``torch.randn``, ``random.random``, ``np.random``) give the same numbers in
+    every run and whichever tests ran before."""
+    random.seed(GLOBAL_SEED)
+    np.random.seed(GLOBAL_SEED)
+    torch.manual_seed(GLOBAL_SEED)

@@ -2,7 +2,7 @@
 
 import pytest
 
-from uavswarm.config import FIDELITY_CHOICES, Fidelity
+from uavswarm.algorithms.paper.config import FIDELITY_CHOICES, Fidelity
 from uavswarm.errors import UavswarmError
 
 from conftest import make_config
@@ -55,9 +55,16 @@ def test_global_mode_has_one_network():
         ("model.rewards.new_cell=abc", "model.rewards.new_cell must be a number"),
         ("fidelity.td_target=bogus", "fidelity.td_target must be argmax_index or max_value"),
         ("+model.typo=1", "unknown key"),
-        ("device=cuda:7", "no CUDA GPU"),
     ],
 )
 def test_bad_values_raise_one_clear_error(override, message):
     with pytest.raises(UavswarmError, match=message):
         make_config(override)
+
+
+def test_a_cuda_device_without_a_gpu_is_one_clear_error(monkeypatch):
+    import torch
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)  # the same on a machine with GPUs
+    with pytest.raises(UavswarmError, match="device 'cuda:7' requested but no CUDA GPU"):
+        make_config("device=cuda:7")

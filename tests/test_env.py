@@ -1,6 +1,7 @@
 """CoverageEnv: specs, every reward rule, mid-cycle completion, resets, and equality with an
 independent plain-Python implementation of PAPER.md's episode semantics."""
 
+import zlib
 from collections import deque
 
 import pytest
@@ -327,38 +328,40 @@ class ReferenceEnv:
         return out, done
 
     def observation(self):
-        planes = torch.zeros(3, self.H, self.W)
-        for r, c in self.free:
-            planes[0, r, c] = 1
-        for r, c in self.visited_plane():
-            planes[1, r, c] = 1
-        for r, c in self.pos_plane:
-            planes[2, r, c] = 1
-        return planes
+        """The map, visited and positions planes as nested lists of 0.0 / 1.0."""
+        cells = [[(r, c) for c in range(self.W)] for r in range(self.H)]
+        planes = (self.free, self.visited_plane(), self.pos_plane)
+        return [[[float(cell in plane) for cell in row] for row in cells] for plane in planes]
 
 
 @pytest.mark.parametrize("name", PAPER_MAPS)
 @pytest.mark.parametrize(("n", "trail"), [(1, False), (2, False), (3, False), (2, True), (3, True)])
 def test_random_trajectories_equal_the_reference_implementation(name, n, trail):
     grid = load_map(name).grid
-    S, steps = 3, 400
+    S, steps = 6, 200  # 1200 checked transitions per case; every 5x5 case completes episodes
     env = CoverageEnv(grid, n, (S,), position_trail=trail, max_cycles=10_000)
     refs = [ReferenceEnv(grid, n, trail) for _ in range(S)]
-    g = torch.Generator().manual_seed(hash((name, n, trail)) % 1000)
+    g = torch.Generator().manual_seed(zlib.crc32(f"{name}-{n}-{trail}".encode()))
     td = env.reset()
     episodes = 0
     for _ in range(steps):
         actions = torch.randint(0, 4, (S, n), generator=g)
         td.set(("agents", "action"), actions)
         out, td = env.step_and_maybe_reset(td)
+        nxt = out["next"]
+        got = rewards(nxt).tolist()
+        terminated = nxt["terminated"].reshape(S).tolist()
+        totals = nxt["total_actions"].reshape(S).tolist()
+        observations = nxt["agents", "observation"][:, 0].tolist()  # UAV 0's, as the reference models it
+        positions = nxt["agents", "position"].tolist()
         for s, ref in enumerate(refs):
             want, done = ref.cycle(actions[s].tolist())
-            assert rewards(out["next"])[s].tolist() == pytest.approx(want)
-            assert out["next", "terminated"][s].item() == done
-            assert out["next", "total_actions"][s].item() == ref.total
+            assert got[s] == pytest.approx(want)
+            assert terminated[s] == done
+            assert totals[s] == ref.total
             if not done:
-                assert torch.equal(out["next", "agents", "observation"][s, 0], ref.observation())
-                assert out["next", "agents", "position"][s].tolist() == [list(p) for p in ref.pos]
+                assert observations[s] == ref.observation()
+                assert positions[s] == [list(p) for p in ref.pos]
             else:
                 episodes += 1
                 ref.reset()
@@ -417,7 +420,7 @@ def test_bfs_policy_covers_every_paper_map(name, n):
 def test_frontier_mask_marks_the_valid_moves_into_unvisited_cells():
     layout = load_map("5x5", n_uavs=2)
     env = CoverageEnv(layout.grid, 2, (1,), frontier_mask=True)
-    check_env_specs(env)
+    check_env_specs(env, seed=0)
     td = env.reset()
     assert td["agents", "frontier_mask"][0].tolist() == [[False, True, True, False]] * 2  # right, down from (0,0)
     td["agents", "action"] = torch.tensor([[1, 2]])  # UAV 0 right to (0,1), UAV 1 down to (1,0)

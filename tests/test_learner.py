@@ -6,8 +6,8 @@ import torch
 from tensordict import TensorDict
 from torch import nn
 
-from uavswarm.algorithms.paper.learner import PaperLearner, keras_mse, step_rows
 from uavswarm.algorithms.paper.config import Fidelity, PaperConfig
+from uavswarm.algorithms.paper.learner import PaperLearner, keras_mse, step_rows
 from uavswarm.rl.nets import SeedBatchedMLP
 
 C, H, W = 3, 2, 2

@@ -1,4 +1,9 @@
-"""``python -m uavswarm.train`` as a user runs it: outputs, summary, and one-line errors."""
+"""``python -m uavswarm.train`` as a user runs it: outputs, summary, and one-line errors.
+
+The real command runs a tiny training of each learner (the paper's rerun too: it is skipped) and
+one bad map file; the other bad inputs go through the entry point's checks in-process (every run
+of the command pays seconds of imports).
+"""
 
 import json
 import os
@@ -7,6 +12,12 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from uavswarm.cli import check_group_choices
+from uavswarm.errors import UavswarmError, exit_on_user_error
+from uavswarm.train import GROUPS
+
+from conftest import make_config
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "RL_WARNINGS": "0", "PYTHONWARNINGS": "ignore"}
@@ -71,6 +82,16 @@ def test_tiny_dqn_run_logs_greedy_evaluations(tmp_path):
     assert meta["view"] == [5, 5] and meta["identity"] and qnet.mlp.sizes[0] == 3 * 9 * 9 + 2
 
 
+def entry_point_checks(*args: str):
+    """What ``python -m uavswarm.train ARGS`` checks before it trains: the config-group choices on
+    the command line, then the composed config; a user error is one stderr line and exit 2."""
+    check_group_choices(list(args), GROUPS)
+    try:
+        return make_config(*args)
+    except UavswarmError as error:
+        exit_on_user_error(error)
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -87,22 +108,30 @@ def test_tiny_dqn_run_logs_greedy_evaluations(tmp_path):
         (["model=dqn", "model.team_reward=maybe"], "model.team_reward must be true or false"),
     ],
 )
-def test_bad_input_gives_one_line_and_exit_2(tmp_path, args, message):
-    out = tmp_path / "bad"
-    proc = train(*args, f"hydra.run.dir={out}")
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0], proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert not (out / "results.json").exists()
+def test_bad_input_gives_one_line_and_exit_2(capsys, args, message):
+    with pytest.raises(SystemExit) as info:
+        entry_point_checks(*args)
+    assert info.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], lines
 
 
-def test_malformed_map_file_and_failure_keeps_earlier_outputs(tmp_path):
+def test_good_input_passes_the_entry_point_checks(capsys):
+    cfg = entry_point_checks("map=5x5", "uavs=2", "mode=global", "seeds=[0,1]")
+    assert (cfg.layout.name, cfg.n_uavs, cfg.seeds) == ("5x5", 2, [0, 1])
+    cfg = entry_point_checks("model=dqn", "map=6x6", "mode=global", "model.envs_per_seed=2")
+    assert (cfg.kind, cfg.model.envs_per_seed, cfg.layout.free_cells) == ("dqn", 2, 28)
+    assert capsys.readouterr().err == ""
+
+
+def test_malformed_map_file_is_one_line_and_exit_2_keeping_earlier_outputs(tmp_path):
     bad = tmp_path / "field.txt"
     bad.write_text("..x\n...\n")
     out = tmp_path / "earlier"
     out.mkdir()
     (out / "results.json").write_text("{}")
     proc = train("map=file", f"map.path={bad}", f"hydra.run.dir={out}")
-    assert proc.returncode == 2 and "unknown character 'x'" in proc.stderr
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "unknown character 'x'" in lines[0], proc.stderr
     assert (out / "results.json").read_text() == "{}"

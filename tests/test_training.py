@@ -1,5 +1,5 @@
 """The training loop end to end (in-process): seed independence, determinism, the results
-schema with replayable plans, and the wiring of the loop-level fidelity switches.
+schema with replayable plans, and the wiring of the loop-level fidelity switches."""
 
 import pytest
 import torch
