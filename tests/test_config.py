@@ -1,4 +1,4 @@
-"""Typed config: the presets carry PAPER.md's values; bad values give one clear error."""
+"""Typed config: the presets carry the paper's values (docs/reproduction.md); bad values give one clear error."""
 
 import pytest
 

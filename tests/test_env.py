@@ -1,5 +1,5 @@
 """CoverageEnv: specs, every reward rule, mid-cycle completion, resets, and equality with an
-independent plain-Python implementation of PAPER.md's episode semantics."""
+independent plain-Python implementation of the episode semantics of docs/reproduction.md."""
 
 import zlib
 from collections import deque
@@ -276,7 +276,7 @@ def test_position_trail_keeps_old_positions_with_two_uavs():
 
 
 class ReferenceEnv:
-    """PAPER.md's episode semantics in plain Python, one replica, written from the text."""
+    """the episode semantics of docs/reproduction.md in plain Python, one replica, written from the text."""
 
     def __init__(self, grid, n, trail=False):
         self.grid, self.n, self.trail = grid, n, trail
