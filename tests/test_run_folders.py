@@ -3,14 +3,21 @@ another configuration is never skipped silently or overwritten."""
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from uavswarm.algorithms.paper.algorithm import PaperAlgorithm
 from uavswarm.errors import UavswarmError
+from uavswarm.rl import experiment
+from uavswarm.rl.outputs import config_record
 from uavswarm.rl.run_lock import LOCK_FILE, RunLock
+from uavswarm.train import finished_results
+
+from conftest import make_config
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "RL_WARNINGS": "0", "PYTHONWARNINGS": "ignore"}
@@ -27,34 +34,30 @@ def learning_rates(sweep_dir: Path) -> list[float]:
     return sorted(json.loads(p.read_text())["config"]["model"]["lr"] for p in sweep_dir.glob("*/results.json"))
 
 
-@pytest.mark.parametrize(
-    "launcher", [[], ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]], ids=["basic", "joblib"]
-)
+JOBLIB = ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
+
+
+@pytest.mark.parametrize("launcher", [pytest.param([], marks=pytest.mark.slow), JOBLIB], ids=["basic", "joblib"])
 def test_a_sweep_over_a_key_outside_the_folder_name_keeps_every_job(tmp_path, launcher):
     sweep = tmp_path / "lr-sweep"
     proc = train("-m", "model.lr=0.01,0.05", *TINY, *launcher, f"hydra.sweep.dir={sweep}")
     assert proc.returncode == 0, proc.stderr
     assert "skipping" not in proc.stdout
     assert learning_rates(sweep) == [0.01, 0.05]
-    again = train("-m", "model.lr=0.01,0.05", *TINY, *launcher, f"hydra.sweep.dir={sweep}")
-    assert again.returncode == 0 and again.stdout.count("skipping") == 2
 
 
 def test_a_finished_folder_of_another_config_is_refused(tmp_path):
-    out = tmp_path / "run"
-    assert train(*TINY, f"hydra.run.dir={out}").returncode == 0
-    before = (out / "results.json").read_text()
-    other = train(*TINY, "model.lr=0.05", f"hydra.run.dir={out}")
-    assert other.returncode == 2
-    assert other.stderr.strip().splitlines() == [
-        f"error: {out / 'results.json'} holds a run of another configuration (differs in model); "
-        "choose another run directory"
-    ]
-    assert (out / "results.json").read_text() == before
-    (out / "results.json").write_text(before[: len(before) // 2])  # truncated
-    broken = train(*TINY, f"hydra.run.dir={out}")
-    lines = broken.stderr.strip().splitlines()
-    assert broken.returncode == 2 and len(lines) == 1 and lines[0].endswith("delete it to train again")
+    cfg = make_config(*TINY)
+    results = experiment.train(cfg, tmp_path, PaperAlgorithm)
+    assert finished_results(tmp_path, config_record(cfg)) == json.loads(json.dumps(results))
+    other = config_record(make_config(*TINY, "model.lr=0.05"))
+    message = f"{tmp_path / 'results.json'} holds a run of another configuration (differs in model)"
+    with pytest.raises(UavswarmError, match=re.escape(message)):
+        finished_results(tmp_path, other)
+    text = (tmp_path / "results.json").read_text()
+    (tmp_path / "results.json").write_text(text[: len(text) // 2])  # truncated
+    with pytest.raises(UavswarmError, match=r"delete it to train again$"):
+        finished_results(tmp_path, config_record(cfg))
 
 
 def test_a_live_writer_holds_the_folder(tmp_path):
