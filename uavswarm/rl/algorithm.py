@@ -9,6 +9,7 @@ and when, when to update, how exploration moves and what it evaluates.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Any
 
 import torch
 from tensordict import TensorDict
@@ -32,6 +33,7 @@ class Algorithm(ABC):
         episode_cycles: the longest training episode (the book's action table).
         episodes: a row's episode budget (``None``: the learner ends the run itself).
         steps_per_cycle: environment steps per cycle (``n`` when the env steps one UAV at a time).
+        learner, memories: its update and its replay memories (checkpointed by :meth:`state_dict`).
     """
 
     env: CoverageEnv
@@ -42,6 +44,8 @@ class Algorithm(ABC):
     episode_cycles: int
     episodes: int | None
     steps_per_cycle: int = 1
+    learner: Any
+    memories: Any
 
     def __init__(self, cfg: TrainConfig):
         self.cfg = cfg
@@ -75,10 +79,17 @@ class Algorithm(ABC):
     def final_runs(self, book: EpisodeBook) -> list[dict]:
         """Per seed ``{"seed", "episodes", "best", "eval"}`` for ``results.json``."""
 
-    @abstractmethod
     def state_dict(self) -> dict:
-        """Everything the learner needs to continue exactly (weights-only loadable)."""
+        """Everything the learner needs to continue exactly (weights-only loadable): by default
+        its ``learner`` and ``memories`` (each with ``state_dict``) and the explorer's streams."""
+        return {
+            "learner": self.learner.state_dict(),
+            "explorer": self.explorer.checkpoint_state(),
+            "memories": self.memories.state_dict(),
+        }
 
-    @abstractmethod
     def load_state_dict(self, state: dict) -> None:
         """Restore :meth:`state_dict`'s output into a learner built from the same config."""
+        self.learner.load_state_dict(state["learner"])
+        self.explorer.load_checkpoint_state(state["explorer"])
+        self.memories.load_state_dict(state["memories"])

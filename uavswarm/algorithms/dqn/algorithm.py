@@ -176,18 +176,14 @@ class DQNAlgorithm(Algorithm):
 
     def state_dict(self) -> dict:
         return {
-            "learner": self.learner.state_dict(),
-            "explorer": self.explorer.checkpoint_state(),
-            "memories": self.memories.state_dict(),
+            **super().state_dict(),
             "records": [list(r) for r in self.records],
             "best": list(self.best),
             "kept": self.kept.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
-        self.learner.load_state_dict(state["learner"])
-        self.explorer.load_checkpoint_state(state["explorer"])
-        self.memories.load_state_dict(state["memories"])
+        super().load_state_dict(state)
         self.records = [list(r) for r in state["records"]]
         self.best = list(state["best"])
         self.kept.load_state_dict(state["kept"])

@@ -129,15 +129,3 @@ class PaperAlgorithm(Algorithm):
             }
             for s, seed in enumerate(self.cfg.seeds)
         ]
-
-    def state_dict(self) -> dict:
-        return {
-            "learner": self.learner.state_dict(),
-            "explorer": self.explorer.checkpoint_state(),
-            "memories": self.memories.state_dict(),
-        }
-
-    def load_state_dict(self, state: dict) -> None:
-        self.learner.load_state_dict(state["learner"])
-        self.explorer.load_checkpoint_state(state["explorer"])
-        self.memories.load_state_dict(state["memories"])
