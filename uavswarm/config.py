@@ -38,7 +38,10 @@ def train_config_from_dict(cfg: dict) -> TrainConfig:
     if mode not in ("local", "global"):
         raise UavswarmError(f"mode must be local or global, got {mode!r}")
     map_cfg = cfg.get("map") or {}
-    layout = map_from_config(map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), uavs, map_cfg.get("starts"))
+    map_options = {k: v for k, v in map_cfg.items() if k not in ("name", "path", "grid", "starts")}
+    layout = map_from_config(
+        map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), uavs, map_cfg.get("starts"), map_options
+    )
     model_values = dict(cfg.get("model") or {})
     kind = model_values.pop("kind", "paper")
     package = learner(kind)

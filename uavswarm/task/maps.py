@@ -17,6 +17,7 @@ from pathlib import Path
 import yaml
 
 from uavswarm.errors import MapError
+from uavswarm.task.georef import GeoReference
 
 MAP_CONFIG_DIR = Path(__file__).resolve().parents[2] / "conf" / "map"
 PAPER_MAPS = ("5x5", "6x6", "7x7", "8x8", "9x9")
@@ -38,11 +39,13 @@ class Map:
         name: short name (``"8x8"`` or a file's stem).
         grid: rows as strings, ``.`` free and ``#`` obstacle.
         starts: one ``(row, col)`` per UAV.
+        geo: where the grid lies on the Earth, for a map made from a field (``map=geo``), else None.
     """
 
     name: str
     grid: list[str]
     starts: list[Cell]
+    geo: GeoReference | None = None
 
     @property
     def height(self) -> int:
@@ -61,8 +64,11 @@ class Map:
         return 0 <= row < self.height and 0 <= col < self.width and self.grid[row][col] == "."
 
     def to_dict(self) -> dict:
-        """The JSON form used in ``results.json`` and ``plan.json``."""
-        return {"name": self.name, "grid": list(self.grid), "starts": [list(s) for s in self.starts]}
+        """The JSON form used in ``results.json`` and ``plan.json`` (``"geo"`` only when geo-referenced)."""
+        data = {"name": self.name, "grid": list(self.grid), "starts": [list(s) for s in self.starts]}
+        if self.geo is not None:
+            data["geo"] = self.geo.to_dict()
+        return data
 
 
 def parse_grid(text: str, source: str = "map") -> list[str]:
@@ -112,11 +118,18 @@ def _ascii_row(line: str, number: int, source: str) -> str:
     return line
 
 
-def make_map(name: str, grid: Sequence[str], n_uavs: int = 1, starts: Sequence[Sequence[int]] | None = None) -> Map:
+def make_map(
+    name: str,
+    grid: Sequence[str],
+    n_uavs: int = 1,
+    starts: Sequence[Sequence[int]] | None = None,
+    *,
+    geo: GeoReference | None = None,
+) -> Map:
     """Validate ``grid`` and ``starts`` and build a :class:`Map` for ``n_uavs`` UAVs.
 
     ``starts`` may be None (every UAV on (0,0), as in the paper), one cell (shared by all UAVs)
-    or one cell per UAV.
+    or one cell per UAV. ``geo``, when given, must describe a grid of the same size.
     """
     if not isinstance(n_uavs, int) or isinstance(n_uavs, bool) or n_uavs < 1:
         raise MapError(f"the number of UAVs must be a positive integer, got {n_uavs!r}")
@@ -133,7 +146,11 @@ def make_map(name: str, grid: Sequence[str], n_uavs: int = 1, starts: Sequence[S
         shown = ", ".join(f"({r},{c})" for r, c in unreachable[:5])
         more = f" and {len(unreachable) - 5} more" if len(unreachable) > 5 else ""
         raise MapError(f"{name}: {len(unreachable)} free cell(s) cannot be reached from any start: {shown}{more}")
-    return Map(name, grid, cells)
+    if geo is not None and (geo.height, geo.width) != (layout.height, layout.width):
+        raise MapError(
+            f"{name}: the geo-reference is {geo.height}x{geo.width}, the grid {layout.height}x{layout.width}"
+        )
+    return Map(name, grid, cells, geo)
 
 
 def _start_cells(name: str, layout: Map, n_uavs: int, starts: Sequence[Sequence[int]] | None) -> list[Cell]:
@@ -202,8 +219,39 @@ def load_map(name_or_path: str | Path, n_uavs: int = 1, starts: Sequence[Sequenc
     return make_map(path.stem, read_map_file(path), n_uavs, starts)
 
 
-def map_from_config(name: str | None, path: str | None, grid: Sequence[str] | None, n_uavs: int, starts) -> Map:
-    """Build a map from the ``map`` config group: an inline grid, or a file when ``path`` is set."""
+MAP_KINDS = ("grid", "geo", "image")
+
+
+def map_from_config(
+    name: str | None,
+    path: str | None,
+    grid: Sequence[str] | None,
+    n_uavs: int,
+    starts,
+    options: dict | None = None,
+) -> Map:
+    """Build a map from the ``map`` config group: an inline grid, or a file when ``path`` is set.
+
+    ``options`` carries the group's other keys: ``kind`` (``geo``: a field, see
+    :mod:`uavswarm.task.geo`; ``image``: a picture, see :mod:`uavswarm.task.image_map`; absent or
+    ``grid``: a text map) and that kind's keys. An unknown key is one :class:`MapError`.
+    """
+    options = dict(options or {})
+    kind = options.pop("kind", None) or "grid"
+    if kind not in MAP_KINDS:
+        raise MapError(f"unknown map.kind {kind!r}: use one of {', '.join(MAP_KINDS)}")
+    if kind == "geo":
+        from uavswarm.task.geo import geo_map_from_options
+
+        return geo_map_from_options(name, path, n_uavs, starts, options)
+    if kind == "image":
+        from uavswarm.task.image_map import image_map_from_options
+
+        return image_map_from_options(name, path, n_uavs, starts, options)
+    if options:
+        raise MapError(
+            f"unknown key(s) in map: {', '.join(sorted(options))} (a grid map takes name, path, grid, starts)"
+        )
     if path == "???":  # Hydra's mark of a missing mandatory value
         raise MapError("map=file needs the file: map.path=FILE")
     if path:
