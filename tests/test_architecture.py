@@ -95,6 +95,21 @@ ROOMS = (
         ),
         forbidden_third_party=TORCH,
     ),
+    Room(
+        "export",
+        ("uavswarm.export",),
+        (
+            "uavswarm.errors",
+            "uavswarm.results",
+            "uavswarm.task.maps",
+            "uavswarm.task.plots",
+            "uavswarm.task.georef",
+            "uavswarm.planners.plan_file",
+            "uavswarm.planners.check",
+            "uavswarm.export",
+        ),
+        forbidden_third_party=TORCH,
+    ),
     Room("entry points", ENTRY_POINTS, ("uavswarm",)),
 )
 
