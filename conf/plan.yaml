@@ -5,11 +5,17 @@ defaults:
   - planner: optimal  # conf/planner/: optimal (exact), greedy, partition, boustrophedon
   - _self_
 
-uavs: 1               # number of UAVs, any positive integer
+uavs: 1               # number of UAVs, a positive integer, at most the map's free cells
 # What planner=optimal minimises, and what `optimal` and `bound` in plan.json refer to:
 # total_actions (the paper's metric), makespan (cycles) or sum_of_lengths (UAVs may stop early).
 objective: total_actions
-time_limit: 600       # seconds planner=optimal may search; then it returns its best plan and proven bound
+# Seconds for the whole run, every stage of every planner (a positive finite number). optimal
+# then returns its best plan and proven bound (its first stage, greedy, always finishes);
+# partition and boustrophedon their best complete plan so far; a planner with no complete plan
+# yet stops with an error. Maps: at most 1,000,000 cells, free cells x UAVs at most 10,000,000,
+# no more UAVs than free cells; optimal also refuses a map whose smallest CP-SAT model passes
+# 1,000,000 Booleans (about 1,400 free cells on an open map).
+time_limit: 600
 
 hydra:
   job:

@@ -4,6 +4,10 @@ Composes the Hydra config (``conf/plan.yaml``), plans, prints the plan's figures
 ``plan.json`` (:mod:`uavswarm.planners.plan_file`) and ``plan.png`` (each UAV's path on the map)
 into the Hydra output directory under ``outputs/``. Both are written only once the plan exists,
 so a failed run never replaces an earlier run's outputs. ``-m planner=optimal,greedy`` sweeps.
+
+Sizes are checked before the map is built: a map file over ``MAX_MAP_FILE_BYTES`` is not read,
+and a map over the planners' limits (:func:`uavswarm.planners.core.check_size`: 1,000,000 cells,
+free cells x UAVs, no more UAVs than free cells) is refused before its start cells are laid out.
 """
 
 from __future__ import annotations
@@ -18,10 +22,14 @@ from omegaconf import DictConfig, OmegaConf
 from uavswarm.cli import guard
 from uavswarm.errors import UavswarmError, exit_on_user_error
 from uavswarm.planners import Plan, make_plan, write_plan
-from uavswarm.task.maps import map_from_config
+from uavswarm.planners.core import MAX_CELLS, check_size
+from uavswarm.task.maps import map_from_config, parse_grid, read_map_file
 
 GROUPS = ["map", "planner"]
 FIGURE_FILE = "plan.png"
+# A map file larger than this holds more than MAX_CELLS cells in either format ("." / "#" per
+# cell, or numbers with separators): it is refused unread.
+MAX_MAP_FILE_BYTES = 16 * MAX_CELLS
 
 
 @hydra.main(config_path="../conf", config_name="plan", version_base="1.3")
@@ -44,10 +52,45 @@ def plan_from_config(values: dict) -> Plan:
     if isinstance(uavs, bool) or not isinstance(uavs, int) or uavs < 1:
         raise UavswarmError(f"uavs must be a positive integer, got {uavs!r}")
     map_cfg = values.get("map") or {}
-    layout = map_from_config(map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), uavs, map_cfg.get("starts"))
+    check_map_size(map_cfg, uavs)
+    map_options = {k: v for k, v in map_cfg.items() if k not in ("name", "path", "grid", "starts")}
+    layout = map_from_config(
+        map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), uavs, map_cfg.get("starts"), map_options
+    )
+    if map_cfg.get("kind") in ("geo", "image"):  # their size is known once rasterised
+        check_size(layout.name, layout.height * layout.width, layout.free_cells, uavs)
     options = dict(values.get("planner") or {})
     name = options.pop("name", None)
     return make_plan(layout, name, objective=values.get("objective"), time_limit=values.get("time_limit"), **options)
+
+
+def check_map_size(map_cfg: dict, uavs: int) -> None:
+    """Refuse a map too large to plan, or with fewer free cells than ``uavs``, before it is built.
+
+    Anything else wrong with the map is left to :func:`~uavswarm.task.maps.map_from_config`,
+    which reports it in its own words.
+    """
+    path, grid = map_cfg.get("path"), map_cfg.get("grid")
+    if map_cfg.get("kind") in ("geo", "image"):
+        return  # not a text map: checked once built (geo maps bound their cells before rasterising)
+    if path and path != "???":
+        file = Path(path)
+        if not file.is_file():
+            return
+        size = file.stat().st_size
+        if size > MAX_MAP_FILE_BYTES:
+            raise UavswarmError(
+                f"map file {file} has {size:,} bytes, more than a map of at most {MAX_CELLS:,} cells takes "
+                f"({MAX_MAP_FILE_BYTES:,}): use a smaller map"
+            )
+        rows = read_map_file(file)
+        name = map_cfg.get("name") or file.stem
+    elif isinstance(grid, list | tuple) and grid and all(isinstance(row, str) for row in grid):
+        name = map_cfg.get("name") or "map"
+        rows = parse_grid("\n".join(grid), name)
+    else:
+        return
+    check_size(name, len(rows) * len(rows[0]), sum(row.count(".") for row in rows), uavs)
 
 
 def summary_text(plan: Plan) -> str:

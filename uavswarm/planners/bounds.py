@@ -19,7 +19,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from uavswarm.planners.grid import UNREACHABLE, Grid
+
+# Stands for "never" in the table of moves needed: more than any walk has.
+_NEVER = np.iinfo(np.int64).max
 
 
 class Bounds:
@@ -35,15 +40,16 @@ class Bounds:
         for cell in range(len(grid)):
             if cell not in starts:
                 self.need[grid.colour(cell)] += 1
-        # Per cell, per UAV, the moves needed to reach it (walled-in UAVs reach nothing).
-        reach = [
-            grid.distances(s) if mobile else [UNREACHABLE] * len(grid) for s, mobile in zip(grid.starts, self.mobile)
-        ]
-        self.reach = [
-            [d[cell] if d[cell] != UNREACHABLE else None for d in reach]
-            for cell in range(len(grid))
-            if cell not in starts
-        ]
+        # Per cell that is no start, per UAV, the moves needed to reach it (``_NEVER`` where it
+        # cannot: walled-in UAVs reach nothing), one row per UAV.
+        others = np.ones(len(grid), dtype=bool)
+        others[list(starts)] = False
+        reach = np.full((grid.n_uavs, int(others.sum())), _NEVER, dtype=np.int64)
+        for uav, (s, mobile) in enumerate(zip(grid.starts, self.mobile)):
+            if mobile:
+                d = np.asarray(grid.distances(s), dtype=np.int64)[others]
+                reach[uav] = np.where(d == UNREACHABLE, _NEVER, d)
+        self.reach = reach
 
     def extra_moves(self, ends: int) -> int:
         """Corridor moves that no walk end can spare, with ``ends`` walks ending somewhere."""
@@ -60,7 +66,7 @@ class Bounds:
             )
             if room < self.need[colour]:
                 return False
-        return all(any(d is not None and d <= m for d, m in zip(cell, moves)) for cell in self.reach)
+        return bool((self.reach <= np.array(moves, dtype=np.int64)[:, None]).any(axis=0).all())
 
     def lower_bound(self, objective: str) -> int:
         """The bound on ``objective``: ``total_actions``, ``makespan`` or ``sum_of_lengths``."""
@@ -98,7 +104,7 @@ class Bounds:
         for colour in (0, 1):
             others = sum(self.grid.colour(s) != colour for s in mobile)
             bound = max(bound, 2 * self.need[colour] - others)
-        farthest = max(min(d for d in cell if d is not None) for cell in self.reach)
+        farthest = int(self.reach.min(axis=0).max())
         return max(bound, farthest)
 
 

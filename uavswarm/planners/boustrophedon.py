@@ -7,6 +7,10 @@ it around obstacles. The stretches are chosen by dynamic programming to minimise
 estimated flight (transfer plus the sweep's shortest-path hops). Of the two orientations the
 one with fewer total actions is kept (rows on a tie). UAVs whose starts are not connected share
 nothing: each connected part of the map is swept by its own UAVs.
+
+The planner grows with the cells, not their square: the hops along the order are searched only
+as far as they go (most are one move), and the split's dynamic programme finds each stretch's
+best start by binary search (:func:`split`).
 """
 
 from __future__ import annotations
@@ -14,12 +18,25 @@ from __future__ import annotations
 import numpy as np
 
 from uavswarm.planners.flight import Walk, fly
-from uavswarm.planners.grid import Grid
+from uavswarm.planners.grid import Deadline, Grid, OutOfTimeError
 
 
-def boustrophedon(grid: Grid) -> list[Walk]:
-    """One walk per UAV; together they cover the map."""
-    candidates = [_sweep(grid, sweep_order(grid, by_rows)) for by_rows in (True, False)]
+def boustrophedon(grid: Grid, deadline: Deadline | None = None) -> list[Walk]:
+    """One walk per UAV; together they cover the map.
+
+    With a ``deadline``: once it passes after the sweep by rows is complete, the sweep by
+    columns is abandoned and the one by rows returned.
+
+    Raises:
+        OutOfTimeError: ``deadline`` passed before the sweep by rows was complete.
+    """
+    candidates = []
+    for by_rows in (True, False):
+        try:
+            candidates.append(_sweep(grid, sweep_order(grid, by_rows), deadline))
+        except OutOfTimeError:
+            if not candidates:
+                raise
     return min(candidates, key=lambda walks: fly(grid, walks).total_actions)
 
 
@@ -36,14 +53,16 @@ def sweep_order(grid: Grid, by_rows: bool = True) -> list[int]:
     return order
 
 
-def _sweep(grid: Grid, order: list[int]) -> list[Walk]:
+def _sweep(grid: Grid, order: list[int], deadline: Deadline | None = None) -> list[Walk]:
     walks = [[s] for s in grid.starts]
     for component in sorted(set(grid.component[s] for s in grid.starts)):
         uavs = [i for i, s in enumerate(grid.starts) if grid.component[s] == component]
         cells = [cell for cell in order if grid.component[cell] == component]
-        for i, (a, b) in zip(uavs, split(grid, cells, [grid.starts[i] for i in uavs])):
+        for i, (a, b) in zip(uavs, split(grid, cells, [grid.starts[i] for i in uavs], deadline)):
             flown = {grid.starts[i]}
-            for target in cells[a:b]:
+            for k, target in enumerate(cells[a:b]):
+                if deadline is not None and k % 1024 == 0:
+                    deadline.check()
                 if target not in flown:
                     leg = grid.path(walks[i][-1], target)[1:]
                     walks[i].extend(leg)
@@ -51,28 +70,53 @@ def _sweep(grid: Grid, order: list[int]) -> list[Walk]:
     return walks
 
 
-def split(grid: Grid, order: list[int], starts: list[int]) -> list[tuple[int, int]]:
+def split(grid: Grid, order: list[int], starts: list[int], deadline: Deadline | None = None) -> list[tuple[int, int]]:
     """Half-open stretches ``[a, b)`` of ``order`` (cells of one component), one per start in
     turn (maybe empty), minimising the largest of (moves from the start to the stretch + the
-    shortest-path hops along it)."""
+    shortest-path hops along it).
+
+    The programme: ``best[b]``, the least such largest cost for the prefix ``[0, b)`` with the
+    UAVs so far; the next UAV takes ``[a, b)`` at ``max(best[a], cost(a, b))``, the first ``a``
+    of least value (the empty stretch ``a == b`` last). ``best`` never decreases in ``b``, and
+    ``cost(a, b) = g[a] + along[b - 1]`` with ``g[a] = to_first[a] - along[a]``; against ``g``'s
+    running minimum ``low`` (which never increases) the least value is where ``best`` crosses
+    ``low + along[b - 1]``, found by binary search for every ``b`` at once, and its first ``a``
+    is the first with ``g[a]`` small enough. The same stretches as trying every ``a``, exactly
+    (every figure is an integer), in ``O(m log m)`` rather than ``O(m^2)``.
+    """
     m = len(order)
-    hops = [grid.distances(order[k + 1])[order[k]] for k in range(m - 1)]
+    hops = []
+    for k in range(m - 1):
+        if deadline is not None and k % 1024 == 0:
+            deadline.check()
+        hops.append(grid.distance(order[k + 1], order[k]))
     along = np.concatenate([[0], np.cumsum(hops, dtype=np.int64)])
     best = np.zeros(m + 1)
     best[1:] = np.inf  # with no UAV yet, only the empty prefix is covered
+    bs = np.arange(1, m + 1)  # the prefixes [0, b) a UAV can take a stretch of
     choices = []
     for start in starts:
+        if deadline is not None:
+            deadline.check()
         to_first = np.array(grid.distances(start))[order]
-        new = np.empty(m + 1)
+        g = (to_first - along[:m]).astype(np.float64)  # cost(a, b) = g[a] + reach[b]
+        low = np.minimum.accumulate(g)
+        reach = along[bs - 1].astype(np.float64)
+        # best[a] - low[a] never decreases: the first a with best[a] >= low[a] + reach[b],
+        # at most b (the a < b below it take low + reach, those from it best).
+        cross = np.minimum(np.searchsorted(best[:m] - low, reach, side="left"), bs)
+        from_cross = np.where(cross < bs, best[np.minimum(cross, m - 1)], np.inf)
+        below = np.where(cross > 0, low[np.maximum(cross - 1, 0)] + reach, np.inf)
+        value = np.minimum(from_cross, below)  # the least over a < b
+        # its first a: the first whose g is at most value - reach (best is then small enough too)
+        first = np.searchsorted(-low, reach - value, side="left")
+        take = value <= best[1:]  # a stretch [a, b), a < b, unless the empty one is better
         choice = np.empty(m + 1, dtype=np.int64)
-        for b in range(m + 1):
-            # this UAV takes [a, b) for a <= b: nothing when a == b
-            cost = np.zeros(b + 1)
-            if b:
-                cost[:b] = to_first[:b] + along[b - 1] - along[:b]
-            total = np.maximum(best[: b + 1], cost)
-            choice[b] = int(np.argmin(total))
-            new[b] = total[choice[b]]
+        choice[0] = 0
+        choice[1:] = np.where(take, first, bs)
+        new = np.empty(m + 1)
+        new[0] = best[0]
+        new[1:] = np.where(take, value, best[1:])
         choices.append(choice)
         best = new
     stretches = []

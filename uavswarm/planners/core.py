@@ -1,7 +1,19 @@
-"""Running a planner by name: validation, timing, the flown figures and the proof status."""
+"""Running a planner by name: validation, size limits, the time limit, timing, the flown figures
+and the proof status.
+
+Limits, each refused with one :class:`~uavswarm.errors.UavswarmError` line before anything is
+allocated for the plan:
+
+* ``MAX_CELLS`` cells (rows x columns, obstacles included) for any planner: the heuristics keep a
+  few objects per cell (about 1 KB each, with the plan) and take seconds per 100,000 cells;
+* ``MAX_CELL_UAVS`` free cells x UAVs: the bounds and the partition keep a distance per cell and UAV;
+* no more UAVs than free cells;
+* the exact planner's own model-size guard (:data:`uavswarm.planners.optimal.MAX_MODEL_BOOLEANS`).
+"""
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -11,10 +23,15 @@ from uavswarm.planners.bounds import Bounds
 from uavswarm.planners.boustrophedon import boustrophedon
 from uavswarm.planners.flight import OBJECTIVES, Walk, fly, objective_value
 from uavswarm.planners.greedy import greedy
-from uavswarm.planners.grid import Grid
+from uavswarm.planners.grid import Deadline, Grid, OutOfTimeError
 from uavswarm.planners.optimal import optimal
 from uavswarm.planners.partition import partition
 from uavswarm.task.maps import Map
+
+# The largest map any planner takes, in cells (rows x columns): 1000x1000.
+MAX_CELLS = 1_000_000
+# The most free cells x UAVs: ten UAVs on a million cells, or a thousand on 10,000.
+MAX_CELL_UAVS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -57,17 +74,41 @@ class Plan:
 
 @dataclass(frozen=True)
 class _Planner:
-    # (grid, objective, time_limit, options) -> walks and a proven bound (None: none proven)
-    run: Callable[[Grid, str, float, dict], tuple[list[Walk], int | None]]
+    # (grid, objective, deadline, options) -> walks and a proven bound (None: none proven)
+    run: Callable[[Grid, str, Deadline, dict], tuple[list[Walk], int | None]]
     options: tuple[str, ...]  # the planner's options, all positive integers
 
 
 PLANNERS: dict[str, _Planner] = {
-    "optimal": _Planner(lambda grid, objective, limit, o: optimal(grid, objective, limit, **o), ("workers",)),
-    "greedy": _Planner(lambda grid, objective, limit, o: (greedy(grid), None), ()),
-    "partition": _Planner(lambda grid, objective, limit, o: (partition(grid, **o), None), ("iterations",)),
-    "boustrophedon": _Planner(lambda grid, objective, limit, o: (boustrophedon(grid), None), ()),
+    "optimal": _Planner(lambda grid, objective, deadline, o: optimal(grid, objective, deadline, **o), ("workers",)),
+    "greedy": _Planner(lambda grid, objective, deadline, o: (greedy(grid, deadline), None), ()),
+    "partition": _Planner(
+        lambda grid, objective, deadline, o: (partition(grid, deadline=deadline, **o), None), ("iterations",)
+    ),
+    "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None), ()),
 }
+
+
+def check_size(name: str, cells: int, free_cells: int, uavs: int) -> None:
+    """Refuse a map of ``cells`` cells (``free_cells`` of them free) for ``uavs`` UAVs past the
+    limits above, with one line saying the size and the limit.
+
+    Raises:
+        UavswarmError: over ``MAX_CELLS`` or ``MAX_CELL_UAVS``, or more UAVs than free cells.
+    """
+    if cells > MAX_CELLS:
+        raise UavswarmError(
+            f"map {name!r} has {cells:,} cells, over the limit of {MAX_CELLS:,} (1000x1000) for planning"
+        )
+    if uavs > free_cells:
+        raise UavswarmError(
+            f"{uavs:,} UAVs for map {name!r}, which has only {free_cells:,} free cell(s): use at most {free_cells:,}"
+        )
+    if free_cells * uavs > MAX_CELL_UAVS:
+        raise UavswarmError(
+            f"map {name!r}: {free_cells:,} free cells x {uavs:,} UAVs = {free_cells * uavs:,}, over the limit of "
+            f"{MAX_CELL_UAVS:,} for planning: use fewer UAVs or a smaller map"
+        )
 
 
 def make_plan(
@@ -80,20 +121,31 @@ def make_plan(
         planner: ``optimal``, ``greedy``, ``partition`` or ``boustrophedon``.
         objective: what ``optimal`` minimises and ``bound`` refers to: ``total_actions`` (the
             paper's metric), ``makespan`` (cycles) or ``sum_of_lengths`` (UAVs may stop early).
-        time_limit: seconds the optimal planner may search before returning its best plan.
+        time_limit: seconds for the whole run, every stage of every planner. ``optimal`` returns
+            its best plan and proven bound when it runs out (greedy, the first stage, is always
+            finished); ``partition`` and ``boustrophedon`` return their best complete plan so far;
+            a heuristic with no complete plan yet (greedy alone, or the first partition's tours,
+            or the sweep by rows) raises. Building the cell graph, the lower bound and flying the
+            plan are not interrupted (linear in the cells).
         options: the planner's own: ``workers`` (optimal: CP-SAT threads, default 1),
             ``iterations`` (partition: balancing rounds, default 200).
 
     Raises:
-        UavswarmError: unknown planner, objective or option, a bad value, or a map that cannot
-            be covered.
+        UavswarmError: unknown planner, objective or option, a bad value, a map that cannot be
+            covered, a map past the size limits (:func:`check_size`; for ``optimal`` also its
+            model-size guard), or a heuristic that ran out of time before a complete plan.
     """
     if not isinstance(planner, str) or planner not in PLANNERS:
         raise UavswarmError(f"unknown planner {planner!r}: choose one of {', '.join(PLANNERS)}")
     if not isinstance(objective, str) or objective not in OBJECTIVES:
         raise UavswarmError(f"unknown objective {objective!r}: choose one of {', '.join(OBJECTIVES)}")
-    if isinstance(time_limit, bool) or not isinstance(time_limit, int | float) or not time_limit > 0:
-        raise UavswarmError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    if (
+        isinstance(time_limit, bool)
+        or not isinstance(time_limit, int | float)
+        or not math.isfinite(time_limit)
+        or not time_limit > 0
+    ):
+        raise UavswarmError(f"time_limit must be a positive number of seconds (finite), got {time_limit!r}")
     spec = PLANNERS[planner]
     for key, value in options.items():
         if key not in spec.options:
@@ -101,9 +153,18 @@ def make_plan(
             raise UavswarmError(f"planner {planner!r} has no option {key!r} (its options: {allowed})")
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise UavswarmError(f"{planner}: {key} must be a positive integer, got {value!r}")
+    check_size(layout.name, layout.height * layout.width, layout.free_cells, len(layout.starts))
     started = time.perf_counter()
+    deadline = Deadline(float(time_limit))
     grid = Grid(layout)
-    walks, proven = spec.run(grid, objective, float(time_limit), options)
+    try:
+        walks, proven = spec.run(grid, objective, deadline, options)
+    except OutOfTimeError as stopped:
+        detail = f" ({stopped})" if str(stopped) else ""
+        raise UavswarmError(
+            f"planner {planner!r}: time_limit={time_limit:g} s ran out before its first complete plan{detail}: "
+            "raise time_limit"
+        ) from None
     flight = fly(grid, walks)
     bound = proven if proven is not None else Bounds(grid).lower_bound(objective)
     seconds = time.perf_counter() - started

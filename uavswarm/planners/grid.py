@@ -4,10 +4,21 @@ Planners work on cell indices (free cells in row-major order) rather than ``(row
 which keeps their inner loops on plain lists. Every choice between equals is made in a fixed
 order (neighbours in action order north, east, south, west; cells in row-major order) so that
 the planners are deterministic.
+
+Every search here touches only what it needs: :meth:`Grid.nearest` stops at the first layer
+holding a wanted cell and :meth:`Grid.path` at the BFS layer of its source, so a planner that
+steps from cell to cell pays for the distance it covers, not for the map (a full BFS per step
+made the heuristics quadratic in the cells). Full distance tables (:attr:`Grid.distances`) are
+kept only for the few cells that ask for them, the UAVs' starts and the partition's seeds.
+
+:class:`Deadline` is the one clock every planner stage reads; a stage that runs out raises
+:class:`OutOfTimeError`.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from collections import deque
 from collections.abc import Callable
 from functools import lru_cache
@@ -19,6 +30,35 @@ from uavswarm.task.maps import Cell, Map
 # The task's moves without hover (code 4): a planner's walk moves a UAV onto a neighbour every action.
 MOVES = maps.MOVES[:4]
 UNREACHABLE = -1
+# Full BFS tables kept at once: one per start and seed is all the planners ask for; the bound
+# keeps a map of many UAVs' starts from holding a table per cell.
+DISTANCE_TABLES = 64
+
+
+class OutOfTimeError(Exception):
+    """A planner stage reached its :class:`Deadline` before it had a complete plan."""
+
+
+class Deadline:
+    """The time by which a plan is due, on ``time.monotonic``'s clock (``math.inf``: never).
+
+    Planners call :meth:`check` in their loops; it is cheap enough for every step.
+    """
+
+    def __init__(self, seconds: float = math.inf):
+        self.at = time.monotonic() + seconds
+
+    def left(self) -> float:
+        """Seconds left (negative once passed)."""
+        return self.at - time.monotonic()
+
+    def passed(self) -> bool:
+        return time.monotonic() >= self.at
+
+    def check(self) -> None:
+        """:class:`OutOfTimeError` once the deadline has passed."""
+        if time.monotonic() >= self.at:
+            raise OutOfTimeError
 
 
 class Grid:
@@ -32,7 +72,7 @@ class Grid:
         starts: the cell index of each UAV's start.
         component: per cell, the lowest-indexed UAV whose start is connected to it.
         distances: ``distances(source)``, the moves from ``source`` to every cell
-            (``UNREACHABLE`` where there is no path), cached.
+            (``UNREACHABLE`` where there is no path), the last ``DISTANCE_TABLES`` cached.
 
     Raises:
         MapError: when a free cell cannot be reached from any start (coverage is impossible).
@@ -51,7 +91,7 @@ class Grid:
         if missing:
             raise MapError(f"{layout.name}: start {missing[0]} is not a free cell")
         self.starts: list[int] = [self.index[tuple(s)] for s in layout.starts]
-        self.distances = lru_cache(maxsize=None)(self._bfs)
+        self.distances = lru_cache(maxsize=DISTANCE_TABLES)(self._bfs)
         # component[cell]: the first UAV whose start reaches the cell; UAVs in different
         # components never meet, so planners treat each component on its own.
         self.component: list[int] = [UNREACHABLE] * len(self.cells)
@@ -93,33 +133,71 @@ class Grid:
 
     def nearest(self, source: int, wanted: Callable[[int], bool]) -> int | None:
         """The closest cell (in moves) from ``source`` for which ``wanted(cell)`` holds, the
-        smallest index (row-major) among equals; None when no reachable cell is wanted."""
+        smallest index (row-major) among equals; None when no reachable cell is wanted.
+
+        Breadth-first, layer by layer, stopping at the first layer that holds a wanted cell."""
+        if wanted(source):
+            return source
+        neighbours = self.neighbours
         seen = {source}
         layer = [source]
         while layer:
-            hits = [cell for cell in layer if wanted(cell)]
-            if hits:
-                return min(hits)
             following = []
             for u in layer:
-                for v in self.neighbours[u]:
+                for v in neighbours[u]:
                     if v not in seen:
                         seen.add(v)
                         following.append(v)
+            hits = [cell for cell in following if wanted(cell)]
+            if hits:
+                return min(hits)
             layer = following
         return None
 
     def path(self, a: int, b: int) -> list[int]:
         """A shortest path from ``a`` to ``b``, both included; each step the first neighbour in
-        action order that gets closer to ``b``."""
-        to_b = self.distances(b)
-        if to_b[a] == UNREACHABLE:
+        action order that gets closer to ``b``.
+
+        The distances to ``b`` come from a BFS from ``b`` that stops once it reaches ``a``: by
+        then every cell nearer to ``b`` than ``a`` has its exact distance, which is all the
+        steps look at (the same path as with a full table, in time for the cells within reach)."""
+        if a == b:
+            return [a]
+        neighbours = self.neighbours
+        if b in neighbours[a]:
+            return [a, b]  # the one neighbour of a at distance 0 from b
+        to_b = {b: 0}
+        queue = deque([b])
+        while queue and a not in to_b:
+            u = queue.popleft()
+            d = to_b[u] + 1
+            for v in neighbours[u]:
+                if v not in to_b:
+                    to_b[v] = d
+                    if v == a:
+                        break
+                    queue.append(v)
+        if a not in to_b:
             raise ValueError(f"no path from {self.cells[a]} to {self.cells[b]}")
         path = [a]
-        while path[-1] != b:
-            here = path[-1]
-            path.append(next(v for v in self.neighbours[here] if to_b[v] == to_b[here] - 1))
+        here, d = a, to_b[a]
+        while d:
+            d -= 1
+            here = next(v for v in neighbours[here] if to_b.get(v, -1) == d)
+            path.append(here)
         return path
+
+    def distance(self, a: int, b: int) -> int:
+        """Moves from ``a`` to ``b`` (``UNREACHABLE`` where there is no path), searching only as
+        far as ``b``."""
+        if a == b:
+            return 0
+        if b in self.neighbours[a]:
+            return 1
+        try:
+            return len(self.path(a, b)) - 1
+        except ValueError:
+            return UNREACHABLE
 
     def action(self, a: int, b: int) -> int:
         """The action code that moves from cell ``a`` to the adjacent cell ``b``."""
