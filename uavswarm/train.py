@@ -51,6 +51,8 @@ def main(cfg: DictConfig) -> float | None:
     seconds = time.perf_counter() - started
     timing = {"train_seconds": seconds, "seeds": len(config.seeds), "resumed": resuming}
     write_json_atomic(out_dir / "timing.json", timing)
+    for name in write_animations(out_dir, results):
+        print(f"animation: {out_dir / name}")
     print(summary_text(results, out_dir))
     print(f"training took {seconds:.1f} s" + (" (since the resume)" if resuming else ""))
     return results["summary"]["best_total_actions"]["mean"]
@@ -70,6 +72,27 @@ def finished_results(out_dir: Path, config: dict) -> dict:
             "choose another run directory"
         )
     return results
+
+
+ANIMATIONS = {"best": "best.gif", "eval": "greedy.gif"}
+
+
+def write_animations(out_dir: Path, results: dict) -> list[str]:
+    """``best.gif`` and ``greedy.gif``: the first seed's best training episode and the first
+    seed's greedy flight that covered the map, one frame per cycle (:mod:`uavswarm.export`)."""
+    try:
+        from uavswarm.export.animation import gif_bytes
+        from uavswarm.export.flights import read_flight
+        from uavswarm.export.output import write_all
+    except ImportError:  # the geo extra (imageio) is not installed
+        return []
+    files = {}
+    for flight, name in ANIMATIONS.items():
+        seed = next((r["seed"] for r in results["runs"] if r[flight] and r[flight].get("covered", True)), None)
+        if seed is not None:
+            files[out_dir / name] = gif_bytes(read_flight(out_dir / RESULTS_FILE, flight, seed)[1])
+    write_all(files)
+    return [path.name for path in files]
 
 
 def summary_text(results: dict, out_dir: Path) -> str:

@@ -158,6 +158,24 @@ def settings_lines(rows: Sequence[Row]) -> list[str]:
     return lines
 
 
+# the animations a training run writes beside its results.json (uavswarm.train)
+ANIMATIONS = (("best.gif", "best training episode"), ("greedy.gif", "greedy policy"))
+
+
+def animation_lines(directory: Path, found: Scan) -> list[str]:
+    """One line per run with animations: links to its ``best.gif`` and ``greedy.gif``."""
+    lines = []
+    for run in sorted(found.runs, key=lambda r: r.path):
+        links = [
+            f"[{label}]({(run.path / name).relative_to(directory).as_posix()})"
+            for name, label in ANIMATIONS
+            if (run.path / name).is_file()
+        ]
+        if links:
+            lines.append(f"- {run.key.label}: " + ", ".join(links))
+    return lines
+
+
 def markdown(
     directory: Path,
     rows: Sequence[Row],
@@ -213,6 +231,10 @@ def markdown(
     out += ["", "## Figures", ""]
     for caption, path in figures.items():
         out += [f"![{caption}]({path.relative_to(directory).as_posix()})", ""]
+    animations = animation_lines(directory, found)
+    if animations:
+        out += ["## Animations", "", "Each run's first covering flights, one frame per cycle.", ""]
+        out += [*animations, ""]
     out += ["## Coverage of the paper's grid", ""]
     present = {r.key for r in rows}
     grid = paper_grid()
