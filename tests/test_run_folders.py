@@ -44,6 +44,10 @@ def test_a_sweep_over_a_key_outside_the_folder_name_keeps_every_job(tmp_path, la
     assert proc.returncode == 0, proc.stderr
     assert "skipping" not in proc.stdout
     assert learning_rates(sweep) == [0.01, 0.05]
+    before = sorted((p, p.read_text()) for p in sweep.glob("*/results.json"))
+    again = train("-m", "model.lr=0.01,0.05", *TINY, *launcher, f"hydra.sweep.dir={sweep}")
+    assert again.returncode == 0 and again.stdout.count("skipping") == 2  # a rerun resumes: nothing left to do
+    assert sorted((p, p.read_text()) for p in sweep.glob("*/results.json")) == before
 
 
 def test_a_finished_folder_of_another_config_is_refused(tmp_path):

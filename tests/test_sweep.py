@@ -148,6 +148,7 @@ def report(directory, *extra):
     )
 
 
+@pytest.mark.slow  # tests/test_run_folders.py runs a joblib sweep and its rerun in the default suite
 @pytest.mark.skipif(not has("hydra_plugins.hydra_joblib_launcher"), reason="hydra-joblib-launcher not installed")
 def test_joblib_multirun_writes_results_and_a_rerun_skips_them(tmp_path):
     args = [
