@@ -1,8 +1,8 @@
 """The ``results.json`` schema in one place: build, summarise, write, validate and read.
 
 ```
-{"config": {...resolved config...},
- "map": {"name", "grid", "starts"},
+{"config": {...resolved config, "algorithm": the learner's kind...},
+ "map": {"name", "grid", "starts", "geo"?: the geo-reference of a map made from a field},
  "runs": [{"seed", "episodes": [{"episode", "total_actions", "cycles", "covered", "coverage",
                                  "invalid_actions", "return", "epsilon", "loss"}, ...],
            "best": {"episode", "total_actions", "actions"} | null,
@@ -20,6 +20,10 @@ another) and :func:`read_results` never returns a file that fails it. Beside ``r
 run writes ``timing.json``, ``{"train_seconds", "seeds", "resumed"}`` (older files lack
 ``resumed``), read by :func:`read_timing`. Every JSON file goes through
 :func:`write_json_atomic`: strict JSON (no NaN, no infinity), never half written.
+
+The module is longer than most because the validator checks every field of the schema above
+and the figures against one another (totals against cycles, the best episode against the
+episodes, the summary against the runs), each with its own one-line message.
 """
 
 from __future__ import annotations
