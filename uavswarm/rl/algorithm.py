@@ -44,6 +44,7 @@ class Algorithm(ABC):
     episode_cycles: int
     episodes: int | None
     steps_per_cycle: int = 1
+    budget_cycles: int | None = None  # the progress bar's total when ``episodes`` is None
     learner: Any
     memories: Any
 

@@ -117,7 +117,15 @@ class Experiment:
         if self.step and algo.finished(self.step // per_cycle, book):
             return self.step
         previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-        progress = tqdm(initial=self.step // per_cycle, desc="cycles", disable=not cfg.progress, dynamic_ncols=True)
+        # the paper's learners count episodes, the others cycles of their budget
+        by_episode = algo.episodes is not None
+        progress = tqdm(
+            total=len(cfg.seeds) * algo.episodes if by_episode else algo.budget_cycles,
+            initial=sum(book.episode) if by_episode else self.step // per_cycle,
+            desc="episodes" if by_episode else "cycles",
+            disable=not cfg.progress,
+            dynamic_ncols=True,
+        )
         first = self.step
         try:
             for data in self.collector:
@@ -141,8 +149,11 @@ class Experiment:
                     closed = book.end_episodes(ended, nxt, algo.explorer.eps)
                     for s, record, rate in algo.on_episodes_end(ended, nxt, closed, book):
                         log_episode(self.loggers[s], record, rate)
+                    if by_episode:
+                        progress.update(len(closed))
                 algo.on_cycle_end(cycle, book, self.loggers)
-                progress.update(1)
+                if not by_episode:
+                    progress.update(1)
                 done = algo.finished(cycle, book) or (max_steps is not None and self.step - first >= max_steps)
                 if done:
                     break

@@ -93,7 +93,7 @@ class DQNAlgorithm(Algorithm):
         super().__init__(cfg)
         model: DQNConfig = cfg.model
         S, n, E = len(cfg.seeds), cfg.n_uavs, model.envs_per_seed
-        self.model, self.rows_per_seed = model, E
+        self.model, self.rows_per_seed, self.budget_cycles = model, E, model.frames
         self.episode_cycles = limit = episode_limit(cfg)
         self.env = make_env(cfg, env_options(model), per_uav_steps=False, envs_per_seed=E, max_cycles=limit)
         egocentric = model.view == "egocentric"
