@@ -18,7 +18,6 @@ from uavswarm.cli import guard
 from uavswarm.config import train_config_from_dict
 from uavswarm.errors import UavswarmError, exit_on_user_error
 from uavswarm.results import RESULTS_FILE, read_results, write_json_atomic
-from uavswarm.rl.checkpoint import CHECKPOINT_FILE
 
 GROUPS = ["map", "model", "mode", "fidelity"]
 
@@ -30,6 +29,7 @@ def main(cfg: DictConfig) -> float | None:
         out_dir = Path(HydraConfig.get().runtime.output_dir)
         # torch and torchrl load only for a valid config
         from uavswarm.algorithms import learner
+        from uavswarm.rl.checkpoint import CHECKPOINT_FILE
         from uavswarm.rl.experiment import train
         from uavswarm.rl.outputs import config_record
         from uavswarm.rl.run_lock import RunLock
