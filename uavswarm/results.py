@@ -58,6 +58,19 @@ class ResultsError(UavswarmError, ValueError):
         self.reason = reason
 
 
+def config_differences(a: dict, b: dict, prefix: str = "") -> list[tuple[str, Any, Any]]:
+    """``(dotted key, value in a, value in b)`` for every setting where two config records
+    differ, nested mappings compared key by key."""
+    out = []
+    for key in sorted(set(a) | set(b)):
+        va, vb = a.get(key), b.get(key)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            out += config_differences(va, vb, f"{prefix}{key}.")
+        elif va != vb:
+            out.append((f"{prefix}{key}", va, vb))
+    return out
+
+
 def mean_std(values: list[float]) -> dict[str, Any]:
     """``{"mean", "std", "n"}`` with the sample standard deviation (null when n < 2)."""
     n = len(values)

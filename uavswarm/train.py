@@ -17,7 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 from uavswarm.cli import guard
 from uavswarm.config import train_config_from_dict
 from uavswarm.errors import UavswarmError, exit_on_user_error
-from uavswarm.results import RESULTS_FILE, read_results, write_json_atomic
+from uavswarm.results import RESULTS_FILE, config_differences, read_results, write_json_atomic
 
 GROUPS = ["map", "model", "mode", "fidelity"]
 
@@ -66,7 +66,7 @@ def finished_results(out_dir: Path, config: dict) -> dict:
         raise UavswarmError(f"{error}; delete it to train again") from None
     recorded = results["config"]
     if recorded != config:
-        differ = [k for k in sorted(set(recorded) | set(config)) if recorded.get(k) != config.get(k)]
+        differ = sorted({key.split(".")[0] for key, _, _ in config_differences(recorded, config)})
         raise UavswarmError(
             f"{out_dir / RESULTS_FILE} holds a run of another configuration (differs in {', '.join(differ)}); "
             "choose another run directory"

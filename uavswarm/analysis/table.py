@@ -17,7 +17,7 @@ from typing import Any
 from uavswarm.analysis.sweep import JobKey, Run, sort_key
 from uavswarm.errors import UavswarmError
 from uavswarm.planners.core import Plan
-from uavswarm.results import best_total, eval_total, mean_std
+from uavswarm.results import best_total, config_differences, eval_total, mean_std
 from uavswarm.task.maps import Map
 
 # the exact planner of ``python -m uavswarm.plan`` (conf/planner/optimal.yaml): its plans give the
@@ -129,17 +129,6 @@ def _settings(results: dict) -> dict[str, Any]:
     return {k: v for k, v in results["config"].items() if k not in IGNORED_SETTINGS}
 
 
-def _differences(a: dict, b: dict, prefix: str = "") -> list[str]:
-    out = []
-    for k in sorted(set(a) | set(b)):
-        va, vb = a.get(k), b.get(k)
-        if isinstance(va, dict) and isinstance(vb, dict):
-            out += _differences(va, vb, f"{prefix}{k}.")
-        elif va != vb:
-            out.append(f"{prefix}{k} {va!r} vs {vb!r}")
-    return out
-
-
 def build_rows(runs: list[Run]) -> list[Row]:
     """Pool the runs of each configuration into one row, in table order.
 
@@ -153,7 +142,7 @@ def build_rows(runs: list[Run]) -> list[Row]:
         if row is None:
             row = rows[key] = Row(key, _layout(run.results), settings)
         else:
-            diff = _differences(row.settings, settings)
+            diff = [f"{k} {va!r} vs {vb!r}" for k, va, vb in config_differences(row.settings, settings)]
             if diff:
                 raise UavswarmError(
                     f"runs of {key.label} with different settings in {row.dirs[0]} and {run.path} "

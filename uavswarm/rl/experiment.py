@@ -24,6 +24,7 @@ from torchrl.collectors import Collector
 from tqdm import tqdm
 
 from uavswarm.errors import UavswarmError
+from uavswarm.results import config_differences
 from uavswarm.rl.algorithm import Algorithm
 from uavswarm.rl.book import EpisodeBook
 from uavswarm.rl.checkpoint import CHECKPOINT_FILE, load_checkpoint, save_checkpoint
@@ -88,7 +89,7 @@ class Experiment:
     def load(self, state: dict) -> None:
         """Continue from a checkpoint of the same configuration."""
         if state["config"] != config_record(self.cfg):
-            differ = _differences(state["config"], config_record(self.cfg))
+            differ = [key for key, _, _ in config_differences(state["config"], config_record(self.cfg))]
             raise UavswarmError(
                 f"{self.checkpoint_path} was written by another configuration (differs in {', '.join(differ)}); "
                 "use another run directory or delete the checkpoint"
@@ -191,12 +192,3 @@ def train(cfg: TrainConfig, out_dir: Path, algorithm_class) -> dict:
     experiment = Experiment(cfg, algorithm_class(cfg), out_dir)
     experiment.run()
     return experiment.finish()
-
-
-def _differences(a, b, prefix: str = "") -> list[str]:
-    if isinstance(a, dict) and isinstance(b, dict):
-        out = []
-        for key in sorted(set(a) | set(b)):
-            out += _differences(a.get(key), b.get(key), f"{prefix}{key}.")
-        return out
-    return [] if a == b else [prefix.rstrip(".")]
