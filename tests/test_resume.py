@@ -127,9 +127,13 @@ def test_a_checkpoint_of_another_configuration_is_refused(tmp_path):
     run = Experiment(cfg, cls(cfg), tmp_path)
     run.run(max_steps=5)
     run.save()
+    events = sorted(p.name for p in (tmp_path / "tensorboard").rglob("events.out.tfevents*"))
     other = make_config(*CASES["paper_local"], "model.lr=0.05")
     with pytest.raises(UavswarmError, match=r"another configuration \(differs in model.lr\)"):
         Experiment(other, cls(other), tmp_path)
+    # the refused run touched nothing of the earlier one
+    assert sorted(p.name for p in (tmp_path / "tensorboard").rglob("events.out.tfevents*")) == events
+    assert events and (tmp_path / CHECKPOINT_FILE).exists()
 
 
 class RunsCode:

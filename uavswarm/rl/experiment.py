@@ -64,6 +64,8 @@ class Experiment:
         self.stop_signal: int | None = None
         self.checkpoint_path = self.out_dir / CHECKPOINT_FILE
         state = load_checkpoint(self.checkpoint_path) if self.checkpoint_path.exists() else None
+        if state is not None:
+            self.check_config(state)  # before anything in the folder is touched
         # events of an attempt that was killed: a resume logs the checkpoint's history again, a
         # fresh start has none, so no step is ever doubled
         shutil.rmtree(self.out_dir / "tensorboard", ignore_errors=True)
@@ -86,14 +88,17 @@ class Experiment:
             "logged": [logger.history for logger in self.loggers],
         }
 
-    def load(self, state: dict) -> None:
-        """Continue from a checkpoint of the same configuration."""
-        if state["config"] != config_record(self.cfg):
-            differ = [key for key, _, _ in config_differences(state["config"], config_record(self.cfg))]
+    def check_config(self, state: dict) -> None:
+        """Refuse a checkpoint written by another configuration."""
+        differ = [key for key, _, _ in config_differences(state["config"], config_record(self.cfg))]
+        if differ:
             raise UavswarmError(
                 f"{self.checkpoint_path} was written by another configuration (differs in {', '.join(differ)}); "
                 "use another run directory or delete the checkpoint"
             )
+
+    def load(self, state: dict) -> None:
+        """Continue from a checkpoint of the same configuration (see :meth:`check_config`)."""
         self.step = int(state["step"])
         self.algorithm.env.set_state(state["env"])
         carrier = self.collector._carrier
