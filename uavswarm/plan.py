@@ -57,7 +57,7 @@ def plan_from_config(values: dict) -> Plan:
     layout = map_from_config(
         map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), uavs, map_cfg.get("starts"), map_options
     )
-    if map_cfg.get("kind") in ("geo", "image"):  # their size is known once rasterised
+    if map_cfg.get("kind") in ("geo", "image", "random"):  # their size is known once built
         check_size(layout.name, layout.height * layout.width, layout.free_cells, uavs)
     options = dict(values.get("planner") or {})
     name = options.pop("name", None)

@@ -219,7 +219,7 @@ def load_map(name_or_path: str | Path, n_uavs: int = 1, starts: Sequence[Sequenc
     return make_map(path.stem, read_map_file(path), n_uavs, starts)
 
 
-MAP_KINDS = ("grid", "geo", "image")
+MAP_KINDS = ("grid", "geo", "image", "random")
 
 
 def map_from_config(
@@ -233,7 +233,8 @@ def map_from_config(
     """Build a map from the ``map`` config group: an inline grid, or a file when ``path`` is set.
 
     ``options`` carries the group's other keys: ``kind`` (``geo``: a field, see
-    :mod:`uavswarm.task.geo`; ``image``: a picture, see :mod:`uavswarm.task.image_map`; absent or
+    :mod:`uavswarm.task.geo`; ``image``: a picture, see :mod:`uavswarm.task.image_map`;
+    ``random``: a generated map for ``n_uavs`` UAVs, see :mod:`uavswarm.task.generator`; absent or
     ``grid``: a text map) and that kind's keys. An unknown key is one :class:`MapError`.
     """
     options = dict(options or {})
@@ -248,6 +249,10 @@ def map_from_config(
         from uavswarm.task.image_map import image_map_from_options
 
         return image_map_from_options(name, path, n_uavs, starts, options)
+    if kind == "random":
+        from uavswarm.task.generator import random_map_from_options
+
+        return random_map_from_options(name, path, grid, n_uavs, starts, options)
     if options:
         raise MapError(
             f"unknown key(s) in map: {', '.join(sorted(options))} (a grid map takes name, path, grid, starts)"

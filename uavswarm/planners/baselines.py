@@ -1,0 +1,135 @@
+"""The planners' figures on every case of the benchmark suite (:mod:`uavswarm.task.suite`).
+
+``python -m uavswarm.planners.baselines [--split test,validation,paper] [--time-limit 60]
+[--out docs/generalist/baselines.csv] [--only NAME ...]`` runs ``optimal`` (one CP-SAT worker),
+``greedy``, ``partition`` and ``boustrophedon`` on each case with the same time limit and writes
+one CSV row per (case, planner). The file is rewritten atomically after each case, so a kill
+loses at most that case; run again, it keeps its rows and computes only the missing pairs. A
+planner that refuses a case (its model-size guard, no plan in time) gets a row with empty
+figures and the reason in ``error``, so it is not retried.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import os
+from pathlib import Path
+
+from uavswarm.errors import UavswarmError, exit_on_user_error
+from uavswarm.planners.core import PLANNERS, make_plan
+from uavswarm.task.suite import SPLITS, Case, case, cases
+
+COLUMNS = (
+    *("case", "split", "height", "width", "free_cells", "uavs", "planner"),
+    *("total_actions", "cycles", "sum_path_lengths", "bound", "optimal", "seconds", "error"),
+)
+INT_COLUMNS = ("height", "width", "free_cells", "uavs", "total_actions", "cycles", "sum_path_lengths", "bound")
+DEFAULT_OUT = Path("docs/generalist/baselines.csv")
+DEFAULT_TIME_LIMIT = 60.0
+
+
+def baseline_row(item: Case, planner: str, time_limit: float) -> dict[str, str]:
+    """The CSV row (strings) of ``planner`` on ``item``."""
+    layout = item.layout()
+    row = {
+        "case": item.name,
+        "split": item.split,
+        "height": str(layout.height),
+        "width": str(layout.width),
+        "free_cells": str(layout.free_cells),
+        "uavs": str(item.uavs),
+        "planner": planner,
+    }
+    options = {"workers": 1} if planner == "optimal" else {}
+    try:
+        plan = make_plan(layout, planner, time_limit=time_limit, **options)
+    except UavswarmError as error:
+        return {**row, **dict.fromkeys(COLUMNS[7:-1], ""), "error": " ".join(str(error).split())}
+    figures = (plan.total_actions, plan.cycles, plan.sum_path_lengths, plan.bound)
+    return {
+        **row,
+        **dict(zip(COLUMNS[7:11], map(str, figures), strict=True)),
+        "optimal": "true" if plan.optimal else "false",
+        "seconds": f"{plan.seconds:.3f}",
+        "error": "",
+    }
+
+
+def _read_rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as file:
+        reader = csv.DictReader(file)
+        if tuple(reader.fieldnames or ()) != COLUMNS:
+            raise UavswarmError(f"{path}: not a baselines file (its columns are not {','.join(COLUMNS)})")
+        return list(reader)
+
+
+def _write_rows(path: Path, rows: list[dict[str, str]]) -> None:
+    text = io.StringIO()
+    writer = csv.DictWriter(text, COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text.getvalue())
+    os.replace(tmp, path)  # a crash never leaves half a file
+
+
+def run_baselines(items: list[Case], out: Path, time_limit: float) -> list[dict[str, str]]:
+    """Compute the missing (case, planner) rows of ``items`` into ``out`` and return all its rows."""
+    if not (math.isfinite(time_limit) and time_limit > 0):  # else every row would record the refusal
+        raise UavswarmError(f"--time-limit must be a positive number of seconds, got {time_limit:g}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows = _read_rows(out) if out.exists() else []
+    done = {(row["case"], row["planner"]) for row in rows}
+    for item in items:
+        missing = [p for p in PLANNERS if (item.name, p) not in done]
+        for planner in missing:
+            row = baseline_row(item, planner, time_limit)
+            rows.append(row)
+            done.add((item.name, planner))
+            figures = row["error"] or f"{row['total_actions']} actions, optimal {row['optimal']}, {row['seconds']} s"
+            print(f"[baselines] {item.name} {planner}: {figures}", flush=True)
+        if missing:
+            _write_rows(out, rows)
+    return rows
+
+
+def read_baselines(path: str | Path) -> dict[tuple[str, str], dict]:
+    """The rows of a baselines CSV by (case, planner), typed: ints (None when empty), ``optimal``
+    a bool, ``seconds`` a float (None when empty), ``error`` a string."""
+    found = {}
+    for row in _read_rows(Path(path)):
+        typed: dict = dict(row)
+        for key in INT_COLUMNS:
+            typed[key] = int(row[key]) if row[key] else None
+        typed["optimal"] = row["optimal"] == "true"
+        typed["seconds"] = float(row["seconds"]) if row["seconds"] else None
+        found[(row["case"], row["planner"])] = typed
+    return found
+
+
+def main(argv: list[str] | None = None) -> None:
+    """The command line (see the module docstring)."""
+    parser = argparse.ArgumentParser(prog="python -m uavswarm.planners.baselines", description=__doc__.split("\n")[0])
+    parser.add_argument("--split", default="test,validation,paper", help="comma-separated: " + ", ".join(SPLITS))
+    parser.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, help="seconds per planner and case")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="just these cases (of the splits chosen)")
+    parser.error = lambda message: exit_on_user_error(UavswarmError(message))  # one line, status 2
+    args = parser.parse_args(argv)
+    try:
+        items = [c for split in args.split.split(",") for c in cases(split.strip())]
+        if args.only:
+            wanted = {case(name).name for name in args.only}
+            items = [c for c in items if c.name in wanted]
+        if not items:
+            raise UavswarmError(f"no case of --split {args.split} is named in --only")
+        run_baselines(items, args.out, args.time_limit)
+    except UavswarmError as error:
+        exit_on_user_error(error)
+
+
+if __name__ == "__main__":
+    main()
