@@ -10,9 +10,10 @@ export PYTHONWARNINGS := ignore::DeprecationWarning
 PAPER_DIR ?= outputs/paper
 QUICK_DIR ?= outputs/paper-quick
 DQN_DIR   ?= outputs/dqn
+GEN_DIR   ?= outputs/generalist/shipped
 LAUNCHER  ?= hydra/launcher=joblib
 
-.PHONY: install test test-slow train plan plan-paper paper paper-quick dqn-table report tb bench lint format clean
+.PHONY: install test test-slow train plan plan-paper paper paper-quick dqn-table generalist generalist-table report tb bench lint format clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -52,6 +53,14 @@ dqn-table: $(STAMP)  ## the DQN on the 15 paper cases, both modes (25 jobs), the
 		hydra.sweep.dir=$(DQN_DIR)/planners
 	$(PY) -m uavswarm.train -m +sweep=dqn $(LAUNCHER) hydra.sweep.dir=$(DQN_DIR) $(ARGS)
 	$(PY) -m uavswarm.compare $(DQN_DIR) $(if $(wildcard $(PAPER_DIR)),--paper $(PAPER_DIR),$(if $(wildcard $(QUICK_DIR)),--paper $(QUICK_DIR)))
+
+generalist: $(STAMP)  ## train the generalist policy (resumable), then ship its weights as uavswarm/data/generalist.pt
+	$(PY) -m uavswarm.generalist out=$(GEN_DIR) $(ARGS)
+	mkdir -p uavswarm/data && cp $(GEN_DIR)/generalist.pt uavswarm/data/generalist.pt
+
+generalist-table: $(STAMP)  ## the policy beside the optimum and the heuristics on the test maps and paper cases (docs/generalist/table.md)
+	test -f docs/generalist/baselines.csv || $(PY) -m uavswarm.planners.baselines
+	$(PY) -m uavswarm.planners.generalist_table $(ARGS)
 
 report: $(STAMP)  ## table, statistics and figures of a sweep: make report DIR=outputs/paper-quick
 	$(PY) -m uavswarm.report $(or $(DIR),$(PAPER_DIR))

@@ -4,10 +4,11 @@
 nothing of uavswarm but ``errors``; ``validation`` (config checks) adds those and ``task``;
 ``task`` imports the bottom; ``rl`` imports ``task`` and the bottom; an algorithm
 ``algorithms.<name>`` imports ``rl``, ``task``, the bottom, ``validation``, its own package and the
-shared ``algorithms`` modules, never another algorithm; ``planners`` imports ``task``, ``errors``
-and ``results``; ``analysis`` imports ``errors``, ``results``, ``task.maps``, ``task.plots``,
-``planners.plan_file`` and ``planners.core``, and never torch. The entry points (``train``,
-``plan``, ``report``, ``compare``, ``bench``, ``cli``, ``config``) import anything. Every
+shared ``algorithms`` modules, never another algorithm; ``planners`` imports ``task``, ``errors``,
+``results`` and the generalist's ``policy`` module (``planner=policy`` flies it); ``analysis``
+imports ``errors``, ``results``, ``task.maps``, ``task.plots``, ``planners.plan_file`` and
+``planners.core``, and never torch. The entry points (``train``, ``plan``, ``report``,
+``compare``, ``bench``, ``cli``, ``config``, ``generalist``) import anything. Every
 ``import`` statement counts, those inside functions too, so a lazy import cannot hide a wrong
 direction; one subprocess checks that the analysis really loads without torch.
 """
@@ -26,7 +27,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "uavswarm"
 FOUNDATION = ("uavswarm.errors", "uavswarm.seeding", "uavswarm.results")
-ENTRY_POINTS = tuple(f"uavswarm.{name}" for name in ("train", "plan", "report", "compare", "bench", "cli", "config"))
+ENTRY_POINTS = tuple(
+    f"uavswarm.{name}" for name in ("train", "plan", "report", "compare", "bench", "cli", "config", "generalist")
+)
 # the package-level modules every algorithm may share; any other uavswarm.algorithms.X is one algorithm
 ALGORITHMS_COMMON = ("uavswarm.algorithms", "uavswarm.algorithms.common", "uavswarm.algorithms.base")
 TORCH = ("torch", "tensordict", "torchrl")
@@ -81,7 +84,12 @@ ROOMS = (
     AlgorithmsRoom(
         "algorithms", ("uavswarm.algorithms",), (*FOUNDATION, "uavswarm.validation", "uavswarm.task", "uavswarm.rl")
     ),
-    Room("planners", ("uavswarm.planners",), ("uavswarm.errors", "uavswarm.results", "uavswarm.task")),
+    # the policy planner flies the generalist's network (its one module meant for flying it)
+    Room(
+        "planners",
+        ("uavswarm.planners",),
+        ("uavswarm.errors", "uavswarm.results", "uavswarm.task", "uavswarm.algorithms.generalist.policy"),
+    ),
     Room(
         "analysis",
         ("uavswarm.analysis",),

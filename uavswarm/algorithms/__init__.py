@@ -7,6 +7,8 @@ validator ``config_from_dict`` (a plain dict in, ``CONFIG`` or one clear
 which imports and returns its :class:`~uavswarm.rl.algorithm.Algorithm` subclass. Adding a
 learner is adding such a package and a preset (README, "Adding a learner"); the registry
 discovers it, in the manner of BenchMARL's algorithm configs and their ``associated_class()``.
+A package without ``KIND`` (the generalist, which trains across maps rather than on one case)
+is not a learner of this loop and is passed by.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ def registry() -> dict[str, ModuleType]:
     for info in pkgutil.iter_modules(__path__):
         if info.ispkg:
             package = importlib.import_module(f"{__name__}.{info.name}")
-            found[package.KIND] = package
+            if hasattr(package, "KIND"):
+                found[package.KIND] = package
     return found
 
 

@@ -19,7 +19,7 @@ import os
 from pathlib import Path
 
 from uavswarm.errors import UavswarmError, exit_on_user_error
-from uavswarm.planners.core import PLANNERS, make_plan
+from uavswarm.planners.core import CLASSICAL, make_plan
 from uavswarm.task.suite import SPLITS, Case, case, cases
 
 COLUMNS = (
@@ -84,7 +84,7 @@ def run_baselines(items: list[Case], out: Path, time_limit: float) -> list[dict[
     rows = _read_rows(out) if out.exists() else []
     done = {(row["case"], row["planner"]) for row in rows}
     for item in items:
-        missing = [p for p in PLANNERS if (item.name, p) not in done]
+        missing = [p for p in CLASSICAL if (item.name, p) not in done]
         for planner in missing:
             row = baseline_row(item, planner, time_limit)
             rows.append(row)

@@ -13,7 +13,7 @@ import time
 from importlib import metadata
 
 from uavswarm.errors import UavswarmError
-from uavswarm.planners.core import PLANNERS, make_plan
+from uavswarm.planners.core import CLASSICAL, make_plan
 from uavswarm.task.maps import PAPER_MAPS, load_map
 
 UAVS = (1, 2, 3)
@@ -34,13 +34,13 @@ def bench_planners(args: argparse.Namespace) -> None:
         f"python={platform.python_version()}"
     )
     print(f"[planners] {'case':<8} {'planner':<14} {'total_actions':>13} {'optimal':>9} {'seconds':>8}")
-    totals = dict.fromkeys(PLANNERS, 0.0)
+    totals = dict.fromkeys(CLASSICAL, 0.0)
     started = time.perf_counter()
     for name in PAPER_MAPS:
         for n in UAVS:
             layout = load_map(name, n)
             case = f"{name}/{n}"
-            for planner in PLANNERS:
+            for planner in CLASSICAL:
                 try:
                     plan = make_plan(layout, planner, time_limit=time_limit)
                 except UavswarmError as error:  # the optimal planner without OR-Tools

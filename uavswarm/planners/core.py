@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from uavswarm.errors import UavswarmError
 from uavswarm.planners.bounds import Bounds
@@ -51,6 +51,8 @@ class Plan:
         optimal: whether the plan's objective value is proven minimal.
         bound: the best proven lower bound on the objective.
         seconds: planning wall-clock time.
+        details: planner-specific figures, plain JSON values (``policy``: ``fallback_moves``,
+            ``flights``, ``greedy_total_actions``, ``checkpoint``); empty for the others.
     """
 
     map: Map
@@ -65,6 +67,7 @@ class Plan:
     optimal: bool
     bound: int
     seconds: float
+    details: dict = field(default_factory=dict)
 
     @property
     def value(self) -> int:
@@ -74,19 +77,44 @@ class Plan:
 
 @dataclass(frozen=True)
 class _Planner:
-    # (grid, objective, deadline, options) -> walks and a proven bound (None: none proven)
-    run: Callable[[Grid, str, Deadline, dict], tuple[list[Walk], int | None]]
-    options: tuple[str, ...]  # the planner's options, all positive integers
+    # (grid, objective, deadline, options) -> walks, a proven bound (None: none proven) and the
+    # plan's details (planner-specific figures, plain JSON values)
+    run: Callable[[Grid, str, Deadline, dict], tuple[list[Walk], int | None, dict]]
+    options: dict[str, str]  # option -> its kind: "positive" or "count" integer, or "path"
+
+
+def _policy(grid: Grid, objective: str, deadline: Deadline, options: dict) -> tuple[list[Walk], None, dict]:
+    from uavswarm.planners.policy import policy  # torch loads only for this planner
+
+    walks, details = policy(grid, deadline, **options)
+    return walks, None, details
 
 
 PLANNERS: dict[str, _Planner] = {
-    "optimal": _Planner(lambda grid, objective, deadline, o: optimal(grid, objective, deadline, **o), ("workers",)),
-    "greedy": _Planner(lambda grid, objective, deadline, o: (greedy(grid, deadline), None), ()),
-    "partition": _Planner(
-        lambda grid, objective, deadline, o: (partition(grid, deadline=deadline, **o), None), ("iterations",)
+    "optimal": _Planner(
+        lambda grid, objective, deadline, o: (*optimal(grid, objective, deadline, **o), {}), {"workers": "positive"}
     ),
-    "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None), ()),
+    "greedy": _Planner(lambda grid, objective, deadline, o: (greedy(grid, deadline), None, {}), {}),
+    "partition": _Planner(
+        lambda grid, objective, deadline, o: (partition(grid, deadline=deadline, **o), None, {}),
+        {"iterations": "positive"},
+    ),
+    "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None, {}), {}),
+    "policy": _Planner(_policy, {"checkpoint": "path", "rollouts": "count", "seed": "count"}),
 }
+# The classical planners: every planner but the learned one, which needs a checkpoint.
+CLASSICAL = ("optimal", "greedy", "partition", "boustrophedon")
+
+
+def _check_option(planner: str, key: str, kind: str, value) -> None:
+    if kind == "path":
+        if not isinstance(value, str):
+            raise UavswarmError(f"{planner}: {key} must be a file path, got {value!r}")
+        return
+    least = 1 if kind == "positive" else 0
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        what = "a positive integer" if least else "a non-negative integer"
+        raise UavswarmError(f"{planner}: {key} must be {what}, got {value!r}")
 
 
 def check_size(name: str, cells: int, free_cells: int, uavs: int) -> None:
@@ -118,7 +146,8 @@ def make_plan(
 
     Args:
         layout: a validated map (``uavswarm.task.maps``).
-        planner: ``optimal``, ``greedy``, ``partition`` or ``boustrophedon``.
+        planner: ``optimal``, ``greedy``, ``partition``, ``boustrophedon`` or ``policy`` (the
+            generalist policy, :mod:`uavswarm.planners.policy`).
         objective: what ``optimal`` minimises and ``bound`` refers to: ``total_actions`` (the
             paper's metric), ``makespan`` (cycles) or ``sum_of_lengths`` (UAVs may stop early).
         time_limit: seconds for the whole run, every stage of every planner. ``optimal`` returns
@@ -128,7 +157,9 @@ def make_plan(
             or the sweep by rows) raises. Building the cell graph, the lower bound and flying the
             plan are not interrupted (linear in the cells).
         options: the planner's own: ``workers`` (optimal: CP-SAT threads, default 1),
-            ``iterations`` (partition: balancing rounds, default 200).
+            ``iterations`` (partition: balancing rounds, default 200), ``checkpoint``, ``rollouts``
+            and ``seed`` (policy: the weights, default the shipped ones; sampled flights of the
+            search, default 0; their random stream).
 
     Raises:
         UavswarmError: unknown planner, objective or option, a bad value, a map that cannot be
@@ -151,14 +182,13 @@ def make_plan(
         if key not in spec.options:
             allowed = ", ".join(spec.options) or "none"
             raise UavswarmError(f"planner {planner!r} has no option {key!r} (its options: {allowed})")
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise UavswarmError(f"{planner}: {key} must be a positive integer, got {value!r}")
+        _check_option(planner, key, spec.options[key], value)
     check_size(layout.name, layout.height * layout.width, layout.free_cells, len(layout.starts))
     started = time.perf_counter()
     deadline = Deadline(float(time_limit))
     grid = Grid(layout)
     try:
-        walks, proven = spec.run(grid, objective, deadline, options)
+        walks, proven, details = spec.run(grid, objective, deadline, options)
     except OutOfTimeError as stopped:
         detail = f" ({stopped})" if str(stopped) else ""
         raise UavswarmError(
@@ -181,4 +211,5 @@ def make_plan(
         optimal=flight.covered and objective_value(flight, objective) <= bound,
         bound=bound,
         seconds=seconds,
+        details=details,
     )

@@ -3,8 +3,12 @@
 ```
 {"map": {"name", "grid", "starts"}, "planner", "objective",
  "total_actions", "cycles", "sum_path_lengths", "invalid_actions", "covered",
- "optimal", "bound", "seconds", "actions": [[action codes of UAV 0], [UAV 1], ...]}
+ "optimal", "bound", "seconds", "actions": [[action codes of UAV 0], [UAV 1], ...],
+ "details": {...}}
 ```
+
+``details`` (optional) holds a planner's own figures as JSON scalars, e.g. ``planner=policy``'s
+``fallback_moves``.
 
 ``optimal`` and ``bound`` refer to ``objective`` (``total_actions``, ``makespan`` for cycles, or
 ``sum_of_lengths`` for ``sum_path_lengths``); ``actions`` is the format replayed by
@@ -65,6 +69,7 @@ def plan_to_dict(plan: Plan) -> dict:
         "objective": plan.objective,
         **{key: getattr(plan, key) for key in FIGURES},
         "actions": plan.actions,
+        **({"details": dict(plan.details)} if plan.details else {}),
     }
 
 
@@ -93,6 +98,11 @@ def _check_figures(data: dict, n_uavs: int) -> str | None:
     for key in ("covered", "optimal"):
         if not isinstance(data[key], bool):
             return f"{key} must be true or false, got {_show(data[key])}"
+    details = data.get("details", {})
+    if not isinstance(details, dict) or not all(
+        isinstance(k, str) and (v is None or isinstance(v, str | int | float | bool)) for k, v in details.items()
+    ):
+        return f"details must be an object of plain values, got {_show(details)}"
     seconds = data["seconds"]
     if isinstance(seconds, bool) or not isinstance(seconds, int | float) or not math.isfinite(seconds) or seconds < 0:
         return f"seconds must be a finite non-negative number, got {_show(seconds)}"
@@ -164,6 +174,7 @@ def plan_from_dict(data: dict, source: str = "plan") -> Plan:
         objective=data["objective"],
         actions=data["actions"],
         **{key: data[key] for key in FIGURES},
+        details=dict(data.get("details", {})),
     )
 
 

@@ -1,0 +1,43 @@
+# The generalist coverage policy: `python -m uavswarm.generalist` (make generalist).
+# One DQN over random maps (uavswarm/algorithms/generalist/); every key is documented once, here.
+seed: 0                 # the run's seed: its network, its training maps, its exploration
+# training maps (uavswarm/algorithms/generalist/maps.py): never a suite map
+min_size: 5             # each side uniform in [min_size, max_size] (square half the time)
+max_size: 16            # also the padded size of every replica
+max_uavs: 8             # swarm size uniform in [1, max_uavs], at most a tenth of the cells
+max_density: 0.3        # obstacle density uniform in [0, max_density]
+# network (uavswarm/algorithms/generalist/net.py)
+radius: 5               # the egocentric window is (2 radius + 1) cells a side
+channels: 16            # convolution channels
+hidden: 128             # hidden width of the MLP head
+# DQN (TorchRL DQNLoss, Double DQN, Huber loss, TD(0); SoftUpdate; Adam)
+lr: 3.0e-04
+gamma: 0.99
+tau: 0.005              # soft target update per gradient step
+batch_size: 128         # transitions per gradient step
+buffer_size: 50000      # uniform replay memory (transitions, FIFO)
+learning_starts: 2000   # transitions stored before the first update
+update_every: 2         # collector steps (one action in every replica) per gradient step
+grad_clip: 10.0
+epsilon_start: 0.5      # epsilon-greedy over the valid moves, annealed linearly ...
+epsilon_end: 0.02       # ... to this ...
+epsilon_fraction: 0.4   # ... over this fraction of the steps
+# experience and bookkeeping
+envs: 32                # replicas stepped together, each on its own map
+steps: 150000           # training budget: collector steps (envs transitions each)
+eval_every: 15000       # steps between greedy flights of the validation maps (best weights kept)
+eval_maps: 0            # fly only the first eval_maps validation maps (0: all twelve)
+checkpoint_every: 5000  # steps between checkpoints (0: only at SIGINT/SIGTERM)
+init: ""                # weights to start from (a generalist.pt); "" = a fresh network (from seed)
+tune_map: ""            # fine-tuning: a suite case (e.g. paper-9x9-3uav) every replica flies; "" = random training maps
+device: cpu             # cpu or cuda
+threads: 1              # torch CPU threads
+progress: true          # a progress bar on stderr
+out: null               # the run directory; null: outputs/generalist/<config id>
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: ${oc.select:out,outputs/generalist/${config_id:}}
+  output_subdir: null

@@ -1,0 +1,8 @@
+# The generalist policy (uavswarm/planners/policy.py): its greedy flight, invalid moves masked;
+# a UAV that flies height + width actions without covering a cell is flown by the fallback
+# (a shortest path to the nearest uncovered cell) until it covers one; plan.json's details count
+# those fallback moves. Needs no training on the map: the weights come from `make generalist`.
+name: policy
+checkpoint: ""  # a generalist.pt; "" = the shipped weights, uavswarm/data/generalist.pt
+rollouts: 0     # the search: this many more flights drawn from the softmax of the Q-values (temperature 1), best kept; stops at time_limit
+seed: 0         # the search's random stream

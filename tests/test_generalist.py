@@ -1,0 +1,268 @@
+"""The generalist: distance fields, the turn-by-turn environment, training maps, the network,
+training and its resume, and ``planner=policy`` (fallback, search, plan.json, bad input)."""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+from torchrl.envs.utils import check_env_specs
+
+from uavswarm.algorithms.generalist.config import config_from_dict
+from uavswarm.algorithms.generalist.maps import TrainingMaps
+from uavswarm.algorithms.generalist.net import WindowQNet
+from uavswarm.algorithms.generalist.policy import Rollout, fly_policy, load_weights, save_weights
+from uavswarm.errors import UavswarmError
+from uavswarm.planners import make_plan
+from uavswarm.planners.plan_file import plan_from_dict, plan_to_dict
+from uavswarm.task.fields import UNREACHABLE, DistanceGraph
+from uavswarm.task.generator import MapSpec, generate_map
+from uavswarm.task.maps import MOVES, load_map
+from uavswarm.task.replay import replay
+from uavswarm.task.suite import TRAINING_SEED_LIMIT, held_out
+from uavswarm.task.turns import N_PLANES, TurnCoverageEnv
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def bfs(grid: list[str], sources: list[tuple[int, int]]) -> dict[tuple[int, int], int]:
+    """Independent multi-source BFS over the free cells."""
+    dist = {s: 0 for s in sources if grid[s[0]][s[1]] == "."}
+    queue = deque(dist)
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in MOVES[:4]:
+            n = (r + dr, c + dc)
+            if 0 <= n[0] < len(grid) and 0 <= n[1] < len(grid[0]) and grid[n[0]][n[1]] == "." and n not in dist:
+                dist[n] = dist[(r, c)] + 1
+                queue.append(n)
+    return dist
+
+
+def test_distance_field_equals_bfs_on_a_batch_of_different_maps():
+    maps = [
+        generate_map(MapSpec(9, 11, 0.3, shape, "anywhere", 1, seed)) for seed, shape in ((1, "walls"), (2, "blocks"))
+    ]
+    free = np.zeros((2, 10, 12), dtype=bool)  # padded past both maps
+    for b, m in enumerate(maps):
+        free[b, :9, :11] = [[ch == "." for ch in row] for row in m.grid]
+    rng = random.Random(0)
+    sources = np.zeros_like(free)
+    chosen = []
+    for b, m in enumerate(maps):
+        cells = [(r, c) for r in range(9) for c in range(11) if m.grid[r][c] == "."]
+        chosen.append(rng.sample(cells, 3))
+        for r, c in chosen[-1]:
+            sources[b, r, c] = True
+    field = DistanceGraph(free).field(sources)
+    for b, m in enumerate(maps):
+        expected = bfs(m.grid, chosen[b])
+        for r in range(10):
+            for c in range(12):
+                want = expected.get((r, c), UNREACHABLE) if r < 9 and c < 11 else UNREACHABLE
+                assert field[b, r, c] == want
+    assert (DistanceGraph(free).field(np.zeros_like(free)) == UNREACHABLE).all()
+
+
+def paper_maps(k: int):
+    cases = [load_map(m, n) for m in ("5x5", "7x7", "9x9") for n in (1, 3)]
+    return cases[k % len(cases)]
+
+
+def test_turn_env_specs_and_map_order():
+    env = TurnCoverageEnv(paper_maps, 3, 9, 9, 3)
+    check_env_specs(env)
+    env = TurnCoverageEnv(paper_maps, 3, 9, 9, 3)
+    env.reset()
+    assert [m.name for m in env.layouts] == ["5x5", "5x5", "7x7"]  # maps 0, 1, 2 in replica order
+    assert env.n_uavs.tolist() == [1, 3, 1]
+    assert env.free[0, 5:].sum() == 0 and env.free[0, :, 5:].sum() == 0  # padding is obstacle
+
+
+def test_an_episode_is_the_paper_metric_and_replays_in_coverage_env():
+    """Fly the fallback rule on a paper map: the turn env's count, reward and coverage equal the
+    lock-step CoverageEnv replay of the same actions."""
+    layout = load_map("9x9", 3)
+    env = TurnCoverageEnv(lambda k: layout, 1, 9, 9, 3)
+    td = env.reset()
+    actions, rewards = [], 0.0
+    while True:
+        a = env.fallback_moves()
+        assert td["action_mask"][0, a[0]]
+        actions.append(int(a[0]))
+        td = env.step(td.set("action", a))["next"]
+        rewards += float(td["reward"])
+        if td["done"].any():
+            break
+    assert td["terminated"].all() and float(td["coverage"]) == 1.0
+    total = len(actions)
+    assert int(td["total_actions"]) == total
+    assert rewards == layout.free_cells - 1 - total  # one cell covered at the start
+    per_uav = [actions[i::3] for i in range(3)]
+    flown = replay(layout, per_uav)
+    assert flown.total_actions == total and flown.covered
+
+
+def test_observation_planes():
+    layout = load_map("7x7", 3)
+    env = TurnCoverageEnv(lambda k: layout, 1, 9, 9, 3, radius=4)
+    td = env.reset()
+    obs = td["observation"][0]
+    assert obs.shape == (N_PLANES, 9, 9)
+    centre = obs[:, 4, 4]
+    assert centre[0] == 1.0  # the acting UAV stands on a free cell
+    assert obs[2].sum() == 2  # the two other UAVs share the launch cell
+    assert centre[4] == 0.0 and centre[5] == 0.0  # relative distances are 0 where the UAV is
+    assert obs[0, :4, :4].sum() == 0  # above and left of (0, 0): off the map, read as obstacle
+    assert td["scalars"][0, 4] == pytest.approx(3 / 8)
+
+
+def test_training_maps_are_seeded_and_never_held_out(monkeypatch):
+    maps = TrainingMaps(0, 5, 12, 4, 0.3)
+    first = [maps(k) for k in range(6)]
+    assert [m.grid for m in first] == [maps(k).grid for k in range(6)]
+    assert [m.grid for m in first] != [TrainingMaps(1, 5, 12, 4, 0.3)(k).grid for k in range(6)]
+    assert not any(held_out(m) for m in first)
+    assert all(5 <= m.height <= 12 and 1 <= len(m.starts) <= 4 for m in first)
+    # a map that were held out is replaced by the stream's next draw
+    banned = first[2].grid
+    monkeypatch.setattr("uavswarm.algorithms.generalist.maps.held_out", lambda m: m.grid == banned)
+    assert maps(2).grid != banned and maps(3).grid == first[3].grid
+    assert TRAINING_SEED_LIMIT <= 10_000_000
+
+
+def base_values(**changes) -> dict:
+    values = yaml.safe_load((ROOT / "conf" / "generalist.yaml").read_text())
+    values.pop("hydra")
+    values.pop("out")
+    values.update(
+        min_size=5, max_size=7, max_uavs=2, envs=4, steps=24, batch_size=16, buffer_size=200,
+        learning_starts=32, eval_every=12, eval_maps=1, checkpoint_every=0, progress=False, channels=4, hidden=16,
+    )  # fmt: skip
+    values.update(changes)
+    return values
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "words"),
+    [("max_size", 3, "at least"), ("gamma", 1.5, "gamma"), ("tune_map", "nope", "unknown suite case"),
+     ("init", "/no/such.pt", "no such file"), ("envs", 0, "envs")],
+)  # fmt: skip
+def test_bad_config_is_one_error(key, value, words):
+    with pytest.raises(UavswarmError, match=words):
+        config_from_dict(base_values(**{key: value}))
+
+
+def test_network_reads_any_window_batch():
+    net = WindowQNet(5, 4, 16)
+    q = net(torch.zeros(3, 2, N_PLANES, 11, 11), torch.zeros(3, 2, 5))
+    assert q.shape == (3, 2, 4)
+
+
+def trained(tmp_path: Path, **changes):
+    from uavswarm.algorithms.generalist.trainer import GeneralistRun
+
+    run = GeneralistRun(config_from_dict(base_values(**changes)), tmp_path)
+    return run, run.run()
+
+
+def test_training_is_deterministic_and_resumes_exactly(tmp_path):
+    from uavswarm.algorithms.generalist.trainer import GeneralistRun
+    from uavswarm.rl.experiment import RunInterruptedError
+
+    run, summary = trained(tmp_path / "a")
+    assert summary["steps"] == 24 and (tmp_path / "a" / "generalist.pt").exists()
+    assert not (tmp_path / "a" / "checkpoint.pt").exists()
+    _, again = trained(tmp_path / "b")
+    assert again["history"] == summary["history"]
+    # stopped by a signal at step 10, then resumed by a new run into the same folder
+    cfg = config_from_dict(base_values())
+    stopped = GeneralistRun(cfg, tmp_path / "c")
+    anneal = stopped.explore.step
+
+    def interrupt(frames):  # called once per step: at step 10, as if SIGTERM had come
+        anneal(frames)
+        if stopped.step == 10:
+            stopped.stop_signal = 15
+
+    stopped.explore.step = interrupt
+    with pytest.raises(RunInterruptedError, match="step 10"):
+        stopped.run()
+    resumed = GeneralistRun(cfg, tmp_path / "c")
+    assert resumed.step == 10
+    final = resumed.run()
+    assert final["history"] == summary["history"]
+    for (k, v), w in zip(run.net.state_dict().items(), resumed.net.state_dict().values()):
+        assert torch.equal(v, w), k
+
+
+def test_fine_tuning_starts_from_the_given_weights(tmp_path):
+    trained(tmp_path / "a")
+    start = tmp_path / "a" / "generalist.pt"
+    run, _ = trained(tmp_path / "b", init=str(start), tune_map="paper-5x5-2uav", steps=12)
+    assert (run.env.height, run.env.width, run.env.max_uavs) == (5, 5, 2)
+    assert {layout.name for layout in run.env.layouts} == {"5x5"}
+    _, info = load_weights(tmp_path / "b" / "generalist.pt")
+    assert [row["case"] for row in info["validation"]] == ["paper-5x5-2uav"]
+    with pytest.raises(UavswarmError, match="radius"):
+        trained(tmp_path / "c", init=str(start), radius=3)
+
+
+@pytest.fixture
+def checkpoint(tmp_path) -> Path:
+    torch.manual_seed(0)
+    path = tmp_path / "generalist.pt"
+    save_weights(path, WindowQNet(5, 4, 16), {"step": 0})
+    return path
+
+
+def test_fallback_finishes_what_a_looping_policy_cannot(checkpoint):
+    net, info = load_weights(checkpoint)
+    assert info == {"step": 0}
+    for p in net.parameters():
+        torch.nn.init.zeros_(p)  # every move scores the same: the first valid one, for ever
+    layout = load_map("6x6", 2)
+    flight = fly_policy(net, layout)[0]
+    assert isinstance(flight, Rollout) and flight.fallback_moves > 0
+    flown = replay(layout, [flight.actions[i::2] for i in range(2)])
+    assert flown.covered and flown.total_actions == flight.total_actions
+
+
+def test_policy_planner_plan_replays_and_search_is_seeded(checkpoint):
+    layout = load_map("7x7", 2)
+    plan = make_plan(layout, "policy", checkpoint=str(checkpoint))
+    assert plan.covered and plan.details["flights"] == 1
+    assert plan_from_dict(plan_to_dict(plan)).details == plan.details  # the file's figures replay
+    searched = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3)
+    again = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3)
+    assert searched.actions == again.actions and searched.details["flights"] == 11
+    assert searched.total_actions <= plan.total_actions == plan.details["greedy_total_actions"]
+
+
+def test_bad_checkpoints_are_one_error(tmp_path, checkpoint):
+    layout = load_map("5x5", 1)
+    with pytest.raises(UavswarmError, match="not found"):
+        make_plan(layout, "policy", checkpoint=str(tmp_path / "missing.pt"))
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    with pytest.raises(UavswarmError, match="not a readable policy checkpoint"):
+        make_plan(layout, "policy", checkpoint=str(junk))
+    other = tmp_path / "other.pt"
+    torch.save({"format": 1, "kind": "dqn"}, other)
+    with pytest.raises(UavswarmError, match="not a generalist policy checkpoint"):
+        make_plan(layout, "policy", checkpoint=str(other))
+    with pytest.raises(UavswarmError, match="non-negative integer"):
+        make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=-1)
+
+
+def test_fields_of_dataclass_are_all_in_the_yaml():
+    from uavswarm.algorithms.generalist.config import GeneralistConfig
+
+    documented = yaml.safe_load((ROOT / "conf" / "generalist.yaml").read_text())
+    assert {f.name for f in dataclasses.fields(GeneralistConfig)} == set(documented) - {"hydra", "out"}

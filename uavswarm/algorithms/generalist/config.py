@@ -1,0 +1,78 @@
+"""The generalist's settings (``conf/generalist.yaml`` documents every key once)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from uavswarm.errors import UavswarmError
+from uavswarm.task.suite import case
+from uavswarm.validation import build, check_range, integer
+
+
+@dataclass(frozen=True)
+class GeneralistConfig:
+    """What a generalist training run does; the fields have no defaults (the YAML holds them)."""
+
+    seed: int
+    # training maps
+    min_size: int
+    max_size: int
+    max_uavs: int
+    max_density: float
+    # network
+    radius: int
+    channels: int
+    hidden: int
+    # DQN
+    lr: float
+    gamma: float
+    tau: float
+    batch_size: int
+    buffer_size: int
+    learning_starts: int
+    update_every: int
+    grad_clip: float
+    epsilon_start: float
+    epsilon_end: float
+    epsilon_fraction: float
+    # experience and bookkeeping
+    envs: int
+    steps: int
+    eval_every: int
+    eval_maps: int
+    checkpoint_every: int
+    init: str
+    tune_map: str
+    device: str
+    threads: int
+    progress: bool
+
+
+def config_from_dict(values: dict) -> GeneralistConfig:
+    """Validate a plain dict into a :class:`GeneralistConfig` (one error line when wrong)."""
+    missing = sorted({f.name for f in fields(GeneralistConfig)} - set(values))
+    if missing:
+        raise UavswarmError(f"generalist config lacks {', '.join(missing)}")
+    cfg = build(GeneralistConfig, values, "generalist")
+    integer(cfg.seed, "seed", 0)
+    integer(cfg.min_size, "min_size", 2)
+    integer(cfg.max_size, "max_size", cfg.min_size)
+    integer(cfg.max_uavs, "max_uavs", 1)
+    check_range(cfg.max_density, "max_density", 0.0, 0.5)
+    for key in ("radius", "channels", "hidden", "batch_size", "update_every", "envs", "steps", "threads"):
+        integer(getattr(cfg, key), key, 1)
+    integer(cfg.buffer_size, "buffer_size", cfg.batch_size)
+    for key in ("learning_starts", "eval_every", "eval_maps", "checkpoint_every"):
+        integer(getattr(cfg, key), key, 0)
+    check_range(cfg.lr, "lr", 0.0, 1.0, low_open=True)
+    check_range(cfg.gamma, "gamma", 0.0, 1.0)
+    check_range(cfg.tau, "tau", 0.0, 1.0, low_open=True)
+    check_range(cfg.grad_clip, "grad_clip", 0.0, 1e9, low_open=True)
+    for key in ("epsilon_start", "epsilon_end", "epsilon_fraction"):
+        check_range(getattr(cfg, key), key, 0.0, 1.0)
+    if cfg.tune_map:
+        case(cfg.tune_map)  # an unknown case is one error line, before anything is built
+    if cfg.init and not Path(cfg.init).is_file():
+        raise UavswarmError(f"init={cfg.init}: no such file (a generalist.pt to start from)")
+    return cfg

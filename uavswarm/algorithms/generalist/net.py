@@ -1,0 +1,50 @@
+"""The generalist's Q-network: a small CNN over the acting UAV's window, any map, any swarm.
+
+Input: the ``[B, C, K, K]`` window and ``[B, S]`` scalars of :mod:`uavswarm.task.turns`;
+output: ``[B, 4]`` Q-values of the four moves. The window has the same size on every map, so the
+weights do not depend on the map's size or the number of UAVs; what lies beyond the window
+reaches the network through the distance planes.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from uavswarm.task.turns import N_MOVES, N_PLANES, N_SCALARS
+
+
+class WindowQNet(nn.Module):
+    """Two 3x3 convolutions, a strided one, then an MLP with the scalars.
+
+    Args:
+        radius: the window's half-width ``r`` (window ``2r + 1``).
+        channels: convolution channels.
+        hidden: width of the MLP's hidden layer.
+    """
+
+    def __init__(self, radius: int, channels: int, hidden: int):
+        super().__init__()
+        self.radius, self.channels, self.hidden = radius, channels, hidden
+        k = 2 * radius + 1
+        self.conv = nn.Sequential(
+            nn.Conv2d(N_PLANES, channels, 3, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(channels, channels, 3, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(channels, channels, 3, stride=2),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        flat = channels * ((k - 3) // 2 + 1) ** 2
+        self.head = nn.Sequential(nn.Linear(flat + N_SCALARS, hidden), nn.ReLU(), nn.Linear(hidden, N_MOVES))
+
+    def forward(self, observation: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+        lead = observation.shape[:-3]
+        x = self.conv(observation.reshape(-1, *observation.shape[-3:]))
+        q = self.head(torch.cat([x, scalars.reshape(-1, scalars.shape[-1])], dim=-1))
+        return q.reshape(*lead, N_MOVES)
+
+    def settings(self) -> dict:
+        """The constructor's arguments, saved beside the weights."""
+        return {"radius": self.radius, "channels": self.channels, "hidden": self.hidden}

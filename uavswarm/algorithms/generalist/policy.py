@@ -1,0 +1,126 @@
+"""Flying the generalist: saved weights in, one UAV action at a time, out come the action sequences.
+
+:func:`fly_policy` runs ``B`` rollouts of one map side by side in a
+:class:`~uavswarm.task.turns.TurnCoverageEnv`: greedy over the Q-values of the valid moves
+(``temperature=0``), or drawn from their softmax at a temperature (the plan-time search). The
+fallback: a UAV that has flown ``stall`` actions without covering a cell is flown, until it
+covers one, along a shortest path to the nearest uncovered cell
+(:meth:`~uavswarm.task.turns.TurnCoverageEnv.fallback_moves`); such actions are counted. Every
+rollout therefore covers the map: a fallback move shortens the way to an uncovered cell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from uavswarm.errors import UavswarmError
+from uavswarm.task.maps import Map
+from uavswarm.task.turns import TurnCoverageEnv
+
+WEIGHTS_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """One flight: the actions in the order they were taken (UAV ``t mod n`` takes action ``t``)."""
+
+    actions: list[int]
+    fallback_moves: int
+
+    @property
+    def total_actions(self) -> int:
+        return len(self.actions)
+
+
+def default_stall(layout: Map) -> int:
+    """Actions without a new cell after which the fallback takes a UAV over: a map crossing."""
+    return layout.height + layout.width
+
+
+def fly_policy(
+    net: torch.nn.Module,
+    layout: Map,
+    rollouts: int = 1,
+    temperature: float = 0.0,
+    generator: torch.Generator | None = None,
+    stall: int | None = None,
+) -> list[Rollout]:
+    """Fly ``rollouts`` flights of ``net`` over ``layout`` (see the module docstring)."""
+    stall = default_stall(layout) if stall is None else stall
+    n = len(layout.starts)
+    # between two newly covered cells each UAV flies at most ``stall`` actions before the
+    # fallback takes it over and then at most ``free`` to an uncovered cell: a bound, never reached
+    budget = layout.free_cells * n * (stall + layout.free_cells) + 1
+    env = TurnCoverageEnv(
+        lambda k: layout,
+        rollouts,
+        layout.height,
+        layout.width,
+        n,
+        radius=net.radius,
+        max_actions=lambda *_: budget,
+    )
+    td = env.reset()
+    rows = torch.arange(rollouts)
+    taken: list[torch.Tensor] = []
+    fallback = torch.zeros(rollouts, dtype=torch.long)
+    length = torch.full((rollouts,), -1, dtype=torch.long)
+    with torch.no_grad():
+        for t in range(budget):
+            q = net(td["observation"], td["scalars"]).masked_fill(~td["action_mask"], float("-inf"))
+            if temperature > 0:
+                action = torch.multinomial(torch.softmax(q / temperature, -1), 1, generator=generator)[:, 0]
+            else:
+                action = q.argmax(-1)
+            stalled = env.streak[rows, env.turn] >= stall
+            if stalled.any():
+                action = torch.where(stalled, env.fallback_moves(), action)
+                fallback += (stalled & (length < 0)).long()
+            taken.append(action)
+            td = env.step(td.set("action", action))["next"]
+            ended = td["terminated"][:, 0] & (length < 0)
+            length[ended] = t + 1
+            if (length >= 0).all():
+                break
+    if (length < 0).any():
+        raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
+    sequence = torch.stack(taken, 1)  # [B, T]
+    return [Rollout(sequence[b, : length[b]].tolist(), int(fallback[b])) for b in range(rollouts)]
+
+
+def save_weights(path: Path, net: torch.nn.Module, info: dict) -> None:
+    """Write ``net``'s weights, its settings and ``info`` (plain values) for :func:`load_weights`."""
+    tmp = path.with_name(path.name + ".tmp")
+    state = {k: v.detach().cpu().clone() for k, v in net.state_dict().items()}
+    torch.save(
+        {"format": WEIGHTS_FORMAT, "kind": "generalist", "settings": net.settings(), "state": state, **info}, tmp
+    )
+    tmp.replace(path)
+
+
+def load_weights(path: str | Path, device: str = "cpu"):
+    """The network saved at ``path`` (weights only: a crafted file runs no code), and its info."""
+    from uavswarm.algorithms.generalist.net import WindowQNet
+
+    path = Path(path)
+    if not path.is_file():
+        raise UavswarmError(f"policy checkpoint not found: {path}")
+    try:
+        saved = torch.load(path, map_location=device, weights_only=True)
+    except Exception as error:  # torch raises several kinds for a file that is not a checkpoint
+        first = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        raise UavswarmError(f"{path}: not a readable policy checkpoint ({first[:200]})") from None
+    if not isinstance(saved, dict) or saved.get("kind") != "generalist" or saved.get("format") != WEIGHTS_FORMAT:
+        raise UavswarmError(f"{path}: not a generalist policy checkpoint of this version of uavswarm")
+    try:
+        net = WindowQNet(**saved["settings"])
+        net.load_state_dict(saved["state"])
+    except (KeyError, TypeError, RuntimeError) as error:
+        first = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        raise UavswarmError(f"{path}: incompatible policy checkpoint ({first[:200]})") from None
+    net.to(device).eval()
+    info = {k: v for k, v in saved.items() if k not in ("format", "kind", "settings", "state")}
+    return net, info

@@ -1,0 +1,280 @@
+"""Training the generalist: build the parts, then loop (one DQN over a stream of random maps).
+
+TorchRL's pieces throughout: a ``Collector`` steps ``envs`` replicas of
+:class:`~uavswarm.task.turns.TurnCoverageEnv` (each its own map, a new one at every reset) with
+a ``QValueActor`` (invalid moves masked) and ``EGreedyModule`` exploration; transitions go to a
+uniform ``TensorDictReplayBuffer``; ``DQNLoss`` (Double DQN, Huber, TD(0) value estimator) with
+``SoftUpdate`` target updates and Adam learns from it. Every ``eval_every`` steps the greedy
+policy flies the suite's validation maps (never the test maps) and the weights with the fewest
+total actions per free cell there are kept as ``generalist.pt``.
+
+Fine-tuning (``init=generalist.pt tune_map=CASE``): the same loop with every replica on the one
+suite case ``CASE`` (for example ``paper-9x9-3uav``), starting from the given weights; the
+weights whose greedy flight of that map is shortest are kept.
+
+Checkpoints (every ``checkpoint_every`` steps, and at SIGINT/SIGTERM) hold the whole state:
+networks, optimiser, exploration, replay memory, the replicas and the collector's next input,
+the torch random state and the logged history, so a resumed run continues exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictSequential
+from torchrl.collectors import Collector
+from torchrl.data import Categorical, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.modules import EGreedyModule, QValueActor
+from torchrl.objectives import DQNLoss, SoftUpdate, ValueEstimators
+from tqdm import tqdm
+
+from uavswarm.algorithms.generalist.config import GeneralistConfig
+from uavswarm.algorithms.generalist.maps import TrainingMaps
+from uavswarm.algorithms.generalist.net import WindowQNet
+from uavswarm.algorithms.generalist.policy import fly_policy, load_weights, save_weights
+from uavswarm.errors import UavswarmError
+from uavswarm.results import config_differences, write_json_atomic
+from uavswarm.rl.checkpoint import CHECKPOINT_FILE, load_checkpoint, save_checkpoint
+from uavswarm.rl.experiment import RunInterruptedError
+from uavswarm.task.suite import case, cases
+from uavswarm.task.turns import N_MOVES, TurnCoverageEnv
+
+WEIGHTS_FILE = "generalist.pt"
+SUMMARY_FILE = "training.json"
+STORED = ("observation", "scalars", "action_mask", "action")
+STORED_NEXT = ("observation", "scalars", "action_mask", "reward", "done", "terminated")
+
+
+def make_env(cfg: GeneralistConfig) -> TurnCoverageEnv:
+    """Replicas on the run's training maps, or all on the one map being fine-tuned on."""
+    if cfg.tune_map:
+        layout = case(cfg.tune_map).layout()
+        n = len(layout.starts)
+        return TurnCoverageEnv(
+            lambda k: layout, cfg.envs, layout.height, layout.width, n, radius=cfg.radius, device=cfg.device
+        )
+    maps = TrainingMaps(cfg.seed, cfg.min_size, cfg.max_size, cfg.max_uavs, cfg.max_density)
+    return TurnCoverageEnv(
+        maps, cfg.envs, cfg.max_size, cfg.max_size, cfg.max_uavs, radius=cfg.radius, device=cfg.device
+    )
+
+
+def make_net(cfg: GeneralistConfig) -> WindowQNet:
+    """A fresh network (from the run's seed), or the weights of ``cfg.init`` to fine-tune."""
+    if cfg.init:
+        net, _ = load_weights(cfg.init, cfg.device)
+        if net.radius != cfg.radius:
+            raise UavswarmError(f"{cfg.init}: its window radius is {net.radius}, this run's radius={cfg.radius}")
+        return net.train()
+    torch.manual_seed(cfg.seed)
+    return WindowQNet(cfg.radius, cfg.channels, cfg.hidden).to(cfg.device)
+
+
+def make_actor(net: WindowQNet) -> QValueActor:
+    return QValueActor(
+        net,
+        in_keys=["observation", "scalars"],
+        spec=Categorical(N_MOVES),
+        action_space="categorical",
+        action_mask_key="action_mask",
+    )
+
+
+def make_loss(cfg: GeneralistConfig, actor: QValueActor) -> tuple[DQNLoss, SoftUpdate, torch.optim.Optimizer]:
+    loss = DQNLoss(actor, loss_function="smooth_l1", delay_value=True, double_dqn=True)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
+    return loss, SoftUpdate(loss, tau=cfg.tau), torch.optim.Adam(loss.parameters(), lr=cfg.lr)
+
+
+def validation_score(net: WindowQNet, limit: int = 0, tune_map: str = "") -> tuple[float, list[dict]]:
+    """Mean total actions per free cell of the greedy policy on the validation maps (the first
+    ``limit`` of them when ``limit`` > 0), or on the map being fine-tuned on."""
+    net.eval()
+    rows = []
+    for item in [case(tune_map)] if tune_map else cases("validation")[: limit or None]:
+        layout = item.layout()
+        flight = fly_policy(net, layout)[0]
+        rows.append(
+            {
+                "case": item.name,
+                "total_actions": flight.total_actions,
+                "fallback_moves": flight.fallback_moves,
+                "per_cell": flight.total_actions / layout.free_cells,
+            }
+        )
+    net.train()
+    return sum(r["per_cell"] for r in rows) / len(rows), rows
+
+
+class GeneralistRun:
+    """One training run into ``out_dir``, resumed from its checkpoint when one is there."""
+
+    def __init__(self, cfg: GeneralistConfig, out_dir: Path, logger=None):
+        self.cfg, self.out_dir, self.logger = cfg, Path(out_dir), logger
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.env = make_env(cfg)
+        self.net = make_net(cfg)
+        actor = make_actor(self.net)
+        self.explore = EGreedyModule(
+            self.env.action_spec,
+            eps_init=cfg.epsilon_start,
+            eps_end=cfg.epsilon_end,
+            annealing_num_steps=max(1, int(cfg.epsilon_fraction * cfg.steps * cfg.envs)),
+            action_mask_key="action_mask",
+        )
+        self.policy = TensorDictSequential(actor, self.explore)
+        self.loss, self.updater, self.optimizer = make_loss(cfg, actor)
+        self.memory = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size)
+        torch.manual_seed(cfg.seed)
+        self.collector = Collector(
+            self.env, self.policy, frames_per_batch=cfg.envs, total_frames=-1, auto_register_policy_transforms=False
+        )
+        self.step = 0
+        self.best = math.inf
+        self.history: list[dict] = []  # one entry per evaluation and per logged interval
+        self.episodes: list[tuple[int, int]] = []  # (free cells, total actions) of finished training episodes
+        self.seconds = 0.0
+        self.stop_signal: int | None = None
+        self.checkpoint_path = self.out_dir / CHECKPOINT_FILE
+        if self.checkpoint_path.exists():
+            self.load(load_checkpoint(self.checkpoint_path))
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict:
+        return {
+            "config": asdict(self.cfg),
+            "step": self.step,
+            "best": self.best,
+            "seconds": self.seconds,
+            "history": self.history,
+            "net": self.net.state_dict(),
+            "loss": self.loss.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "explore": self.explore.state_dict(),
+            "memory": self.memory.state_dict(),
+            "env": self.env.get_state(),
+            "carrier": self.collector._carrier.to_dict(),
+            "torch_rng": torch.get_rng_state(),
+        }
+
+    def load(self, state: dict) -> None:
+        differ = [key for key, _, _ in config_differences(state["config"], asdict(self.cfg))]
+        differ = [k for k in differ if k not in ("progress", "checkpoint_every", "threads")]
+        if differ:
+            raise UavswarmError(
+                f"{self.checkpoint_path} was written by another configuration (differs in {', '.join(differ)}); "
+                "use another run directory or delete the checkpoint"
+            )
+        self.step, self.best, self.seconds = int(state["step"]), float(state["best"]), float(state["seconds"])
+        self.history = list(state["history"])
+        self.net.load_state_dict(state["net"])
+        self.loss.load_state_dict(state["loss"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.explore.load_state_dict(state["explore"])
+        self.memory.load_state_dict(state["memory"])
+        self.env.set_state(state["env"])
+        carrier = self.collector._carrier
+        self.collector._carrier = carrier.update(TensorDict(state["carrier"], batch_size=carrier.batch_size))
+        torch.set_rng_state(state["torch_rng"])
+        if self.logger is not None:
+            for entry in self.history:
+                self._log(entry)
+
+    def _on_signal(self, signum, frame) -> None:
+        self.stop_signal = signum
+
+    # ------------------------------------------------------------------ the loop
+    def _log(self, entry: dict) -> None:
+        if self.logger is not None:
+            for key, value in entry.items():
+                if key != "step" and isinstance(value, (int, float)):
+                    self.logger.log_scalar(key, value, step=entry["step"])
+
+    def evaluate(self) -> None:
+        score, rows = validation_score(self.net, self.cfg.eval_maps, self.cfg.tune_map)
+        entry = {"step": self.step, "validation_actions_per_cell": score}
+        entry["validation_fallback_moves"] = sum(r["fallback_moves"] for r in rows)
+        if score < self.best:
+            self.best = score
+            save_weights(self.out_dir / WEIGHTS_FILE, self.net, {"step": self.step, "validation": rows})
+        self.history.append(entry)
+        self._log(entry)
+
+    def run(self) -> dict:
+        """Train to ``cfg.steps`` collector steps; returns the summary written to ``training.json``."""
+        cfg = self.cfg
+        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        progress = tqdm(total=cfg.steps, initial=self.step, desc="steps", disable=not cfg.progress)
+        started = time.perf_counter() - self.seconds
+        losses, returns = [], []
+        try:
+            if self.step < cfg.steps:
+                for data in self.collector:
+                    self.step += 1
+                    data = data.reshape(-1)
+                    stored = data.select(*STORED, *(("next", k) for k in STORED_NEXT))
+                    self.memory.extend(stored)
+                    self.explore.step(cfg.envs)
+                    done = data["next", "done"].view(-1)
+                    if done.any():
+                        returns += data["next", "total_actions"].view(-1)[done].tolist()
+                    ready = len(self.memory) >= max(cfg.learning_starts, cfg.batch_size)
+                    if ready and self.step % cfg.update_every == 0:
+                        loss = self.loss(self.memory.sample())["loss"]
+                        self.optimizer.zero_grad()
+                        loss.backward()
+                        torch.nn.utils.clip_grad_norm_(self.net.parameters(), cfg.grad_clip)
+                        self.optimizer.step()
+                        self.updater.step()
+                        losses.append(float(loss))
+                    progress.update(1)
+                    if self.step % 200 == 0:
+                        entry = {"step": self.step, "epsilon": float(self.explore.eps)}
+                        if losses:
+                            entry["loss"] = sum(losses) / len(losses)
+                        if returns:
+                            entry["train_episode_actions"] = sum(returns) / len(returns)
+                        self.history.append(entry)
+                        self._log(entry)
+                        losses, returns = [], []
+                    if cfg.eval_every and self.step % cfg.eval_every == 0:
+                        self.evaluate()
+                    if self.step >= cfg.steps:
+                        break
+                    if self.stop_signal is not None:
+                        self.seconds = time.perf_counter() - started
+                        save_checkpoint(self.checkpoint_path, self.state_dict())
+                        name = signal.Signals(self.stop_signal).name
+                        raise RunInterruptedError(
+                            f"stopped by {name} at step {self.step}: checkpoint saved in {self.checkpoint_path}; "
+                            "run the same command to resume",
+                            self.stop_signal,
+                        )
+                    if cfg.checkpoint_every and self.step % cfg.checkpoint_every == 0:
+                        self.seconds = time.perf_counter() - started
+                        save_checkpoint(self.checkpoint_path, self.state_dict())
+        finally:
+            progress.close()
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+        self.seconds = time.perf_counter() - started
+        if not (self.out_dir / WEIGHTS_FILE).exists() or not cfg.eval_every:
+            self.evaluate()
+        summary = {
+            "config": asdict(cfg),
+            "steps": self.step,
+            "transitions": self.step * cfg.envs,
+            "seconds": self.seconds,
+            "best_validation_actions_per_cell": self.best,
+            "history": self.history,
+        }
+        write_json_atomic(self.out_dir / SUMMARY_FILE, summary)
+        self.collector.shutdown()
+        self.checkpoint_path.unlink(missing_ok=True)
+        return summary

@@ -1,0 +1,64 @@
+"""Entry point: ``python -m uavswarm.generalist [key=value ...]`` trains the generalist policy.
+
+Composes ``conf/generalist.yaml`` (every key documented there), converts it once into a
+:class:`~uavswarm.algorithms.generalist.config.GeneralistConfig` and trains into the run
+directory (``outputs/generalist/<config id>/`` unless ``out=DIR``): ``generalist.pt`` (the
+weights that flew the validation maps best), ``training.json`` (the summary and the history),
+``checkpoint.pt`` while it runs, and TensorBoard logs. The same command into the same directory
+resumes a stopped run. ``make generalist`` trains the shipped policy and copies its weights to
+``uavswarm/data/generalist.pt``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from uavswarm.cli import guard
+from uavswarm.errors import UavswarmError, exit_on_user_error
+
+
+@hydra.main(config_path="../conf", config_name="generalist", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    values = OmegaConf.to_container(cfg, resolve=True)
+    values.pop("out", None)
+    try:
+        from uavswarm.algorithms.generalist.config import config_from_dict
+
+        config = config_from_dict(values)
+        out_dir = Path(HydraConfig.get().runtime.output_dir)
+        import torch
+
+        if config.device.startswith("cuda") and not torch.cuda.is_available():
+            raise UavswarmError(f"device={config.device}: no CUDA device is available here")
+        from torchrl.record.loggers import get_logger
+
+        from uavswarm.algorithms.generalist.trainer import SUMMARY_FILE, WEIGHTS_FILE, GeneralistRun
+        from uavswarm.rl.run_lock import RunLock
+
+        torch.set_num_threads(config.threads)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with RunLock(out_dir):
+            if (out_dir / SUMMARY_FILE).exists():
+                print(f"skipping: {out_dir / SUMMARY_FILE} exists (delete it to train again)")
+                return
+            logger = get_logger("tensorboard", logger_name=str(out_dir), experiment_name="tensorboard")
+            run = GeneralistRun(config, out_dir, logger)
+            if run.step:
+                print(f"resuming from step {run.step}")
+            summary = run.run()
+    except UavswarmError as error:
+        exit_on_user_error(error)
+    print(
+        f"{summary['steps']} steps ({summary['transitions']} transitions) in {summary['seconds']:.0f} s; "
+        f"best validation: {summary['best_validation_actions_per_cell']:.3f} actions per free cell"
+    )
+    print(f"weights: {out_dir / WEIGHTS_FILE}")
+
+
+if __name__ == "__main__":
+    guard()
+    main()

@@ -1,0 +1,246 @@
+"""The generalist beside the yardsticks on the suite: ``make generalist-table``.
+
+``python -m uavswarm.planners.generalist_table [--split test,paper] [--checkpoint FILE]
+[--search-seconds 10] [--rollouts 256] [--baselines docs/generalist/baselines.csv]
+[--out-dir docs/generalist]`` flies ``planner=policy`` on every case of the splits twice, its
+greedy flight (``policy``) and with the search (``policy+search``: up to ``--rollouts`` sampled
+flights within ``--search-seconds``), into ``policy.csv`` (resumable like the baselines: rows
+already there are kept), then writes ``table.md`` and ``table.csv``: per case the proven optimum
+or the best plan and proven bound, every planner's total actions and makespan (cycles), the
+seconds each took, the ratios to the optimum (or to the bound, an upper estimate of the ratio),
+and a summary against the generalist's targets. None of the maps was trained on
+(:func:`uavswarm.task.suite.held_out`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import os
+from pathlib import Path
+from statistics import mean
+
+from uavswarm.errors import UavswarmError, exit_on_user_error
+from uavswarm.planners.baselines import DEFAULT_OUT as DEFAULT_BASELINES
+from uavswarm.planners.baselines import read_baselines
+from uavswarm.planners.core import make_plan
+from uavswarm.planners.policy import SHIPPED_CHECKPOINT
+from uavswarm.task.suite import SPLITS, Case, cases
+
+POLICY_COLUMNS = (
+    *("case", "split", "height", "width", "free_cells", "uavs", "planner"),
+    *("total_actions", "cycles", "sum_path_lengths", "fallback_moves", "flights", "seconds"),
+)
+HEURISTICS = ("greedy", "partition", "boustrophedon")
+PLANNERS = ("optimal", *HEURISTICS, "policy", "policy+search")
+DEFAULT_OUT_DIR = Path("docs/generalist")
+
+
+def policy_row(item: Case, planner: str, checkpoint: str, search_seconds: float, rollouts: int) -> dict[str, str]:
+    """The CSV row of the policy's greedy flight (``policy``) or its search (``policy+search``)."""
+    layout = item.layout()
+    search = planner == "policy+search"
+    plan = make_plan(
+        layout,
+        "policy",
+        time_limit=search_seconds if search else 600.0,
+        checkpoint=checkpoint,
+        rollouts=rollouts if search else 0,
+    )
+    figures = (plan.total_actions, plan.cycles, plan.sum_path_lengths)
+    return {
+        "case": item.name,
+        "split": item.split,
+        "height": str(layout.height),
+        "width": str(layout.width),
+        "free_cells": str(layout.free_cells),
+        "uavs": str(item.uavs),
+        "planner": planner,
+        **dict(zip(("total_actions", "cycles", "sum_path_lengths"), map(str, figures), strict=True)),
+        "fallback_moves": str(plan.details["fallback_moves"]),
+        "flights": str(plan.details["flights"]),
+        "seconds": f"{plan.seconds:.3f}",
+    }
+
+
+def _read(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as file:
+        reader = csv.DictReader(file)
+        if tuple(reader.fieldnames or ()) != POLICY_COLUMNS:
+            raise UavswarmError(f"{path}: not a policy results file (its columns are not {','.join(POLICY_COLUMNS)})")
+        return list(reader)
+
+
+def _write(path: Path, columns: tuple[str, ...], rows: list[dict]) -> None:
+    text = io.StringIO()
+    writer = csv.DictWriter(text, columns, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text.getvalue())
+    os.replace(tmp, path)
+
+
+def run_policy(items: list[Case], out: Path, checkpoint: str, search_seconds: float, rollouts: int) -> list[dict]:
+    """Fly the missing (case, policy planner) rows of ``items`` into ``out``; all rows, typed."""
+    if not search_seconds > 0:
+        raise UavswarmError(f"--search-seconds must be positive, got {search_seconds:g}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows = _read(out) if out.exists() else []
+    done = {(r["case"], r["planner"]) for r in rows}
+    for item in items:
+        for planner in ("policy", "policy+search"):
+            if (item.name, planner) in done:
+                continue
+            row = policy_row(item, planner, checkpoint, search_seconds, rollouts)
+            rows.append(row)
+            _write(out, POLICY_COLUMNS, rows)
+            print(
+                f"[policy] {item.name} {planner}: {row['total_actions']} actions, {row['fallback_moves']} fallback, "
+                f"{row['flights']} flight(s), {row['seconds']} s",
+                flush=True,
+            )
+    return [{k: (v if k in ("case", "split", "planner") else float(v)) for k, v in r.items()} for r in rows]
+
+
+def case_rows(items: list[Case], baselines: dict, policy: list[dict]) -> list[dict]:
+    """One row per case: every planner's total actions, cycles and seconds, the reference and ratios."""
+    flown = {(r["case"], r["planner"]): r for r in policy}
+    out = []
+    for item in items:
+        found = {p: baselines.get((item.name, p)) for p in PLANNERS[:4]}
+        found.update({p: flown.get((item.name, p)) for p in PLANNERS[4:]})
+        missing = [p for p, r in found.items() if r is None or r.get("total_actions") is None]
+        if missing:
+            raise UavswarmError(f"{item.name}: no figures for {', '.join(missing)} (run the baselines and the policy)")
+        opt = found["optimal"]
+        proven = bool(opt["optimal"])
+        bound = int(opt["bound"])
+        row = {
+            "case": item.name,
+            "split": item.split,
+            "size": f"{int(opt['height'])}x{int(opt['width'])}",
+            "cells": int(opt["height"]) * int(opt["width"]),
+            "free_cells": int(opt["free_cells"]),
+            "uavs": item.uavs,
+            "proven": proven,
+            "reference": int(opt["total_actions"]) if proven else bound,
+            "bound": bound,
+            "best_known": min(int(r["total_actions"]) for r in found.values()),
+            "fallback_moves": int(found["policy"]["fallback_moves"]),
+            "search_fallback_moves": int(found["policy+search"]["fallback_moves"]),
+            "flights": int(found["policy+search"]["flights"]),
+        }
+        for planner, r in found.items():
+            row[f"{planner}_total"] = int(r["total_actions"])
+            row[f"{planner}_cycles"] = int(r["cycles"])
+            row[f"{planner}_seconds"] = float(r["seconds"])
+            row[f"{planner}_ratio"] = int(r["total_actions"]) / row["reference"]
+        out.append(row)
+    return out
+
+
+def summary_lines(rows: list[dict]) -> list[str]:
+    """The targets of the generalist issue, each measured on ``rows``."""
+
+    def share(selected: list[dict], key: str) -> str:
+        return f"{mean(r[key] for r in selected):.3f}" if selected else "n/a"
+
+    lines = []
+    zero = [r for r in rows if r["fallback_moves"] == 0]
+    lines.append(f"- zero-shot greedy flights with 0 fallback moves: {len(zero)} of {len(rows)} cases")
+    small = [r for r in rows if r["split"] == "test" and r["cells"] <= 100 and r["proven"]]
+    lines.append(
+        f"- test maps up to 10x10 with a proven optimum ({len(small)}): mean ratio greedy policy "
+        f"{share(small, 'policy_ratio')} (target 1.10), with search {share(small, 'policy+search_ratio')} (target 1.03)"
+    )
+    large = [r for r in rows if r["split"] == "test" and r["cells"] >= 144]
+    if large:
+        gain = [1 - r["policy+search_total"] / min(r[f"{h}_total"] for h in HEURISTICS) for r in large]
+        greedy_gain = [1 - r["policy_total"] / min(r[f"{h}_total"] for h in HEURISTICS) for r in large]
+        beats = sum(r["policy+search_total"] <= r["optimal_total"] for r in large)
+        lines.append(
+            f"- test maps 12x12 to 32x32 ({len(large)}): total actions below the best heuristic by "
+            f"{100 * mean(greedy_gain):.1f}% (greedy policy) and {100 * mean(gain):.1f}% (with search) on average "
+            f"(target 10%); with search no worse than optimal after 60 s on {beats} of {len(large)}"
+        )
+    paper = [r for r in rows if r["split"] == "paper"]
+    lines.append(
+        f"- paper cases ({len(paper)}): mean ratio to the optimum, greedy policy {share(paper, 'policy_ratio')} "
+        f"(target 1.10), with search {share(paper, 'policy+search_ratio')}; worst greedy "
+        f"{max((r['policy_ratio'] for r in paper), default=float('nan')):.3f}"
+    )
+    big = [r for r in rows if r["cells"] >= 1024 and r["uavs"] >= 8]
+    if big:
+        lines.append(
+            f"- greedy policy plan time on 32x32 with 8 UAVs: {share(big, 'policy_seconds')} s (target 0.5 s, one core)"
+        )
+    return lines
+
+
+def markdown(rows: list[dict], checkpoint: str, search_seconds: float, rollouts: int) -> str:
+    """The table as markdown, with its summary."""
+    head = (
+        "| case | size | UAVs | free | optimum (or bound) | optimal 60 s | greedy | partition | boustrophedon "
+        "| policy | policy + search | policy fallback | seconds: optimal / policy / search |"
+    )
+    lines = [
+        f"Policy: `{checkpoint}`; search: up to {rollouts} sampled flights in {search_seconds:g} s. "
+        "Each cell: total actions / makespan (cycles), and the ratio of total actions to the optimum "
+        "(or to the proven bound, marked ≥ and ↑, when the optimum is not proven).",
+        "",
+        head,
+        "|" + "---|" * (head.count("|") - 1),
+    ]
+    for r in rows:
+        ref = f"{r['reference']}" if r["proven"] else f"≥{r['bound']}"
+        arrow = "" if r["proven"] else "↑"
+
+        def cell(p: str, r=r, arrow=arrow) -> str:
+            return f"{r[f'{p}_total']} / {r[f'{p}_cycles']} ({r[f'{p}_ratio']:.2f}{arrow})"
+
+        lines.append(
+            f"| {r['case']} | {r['size']} | {r['uavs']} | {r['free_cells']} | {ref} | "
+            + " | ".join(cell(p) for p in PLANNERS)
+            + f" | {r['fallback_moves']} | {r['optimal_seconds']:.1f} / {r['policy_seconds']:.2f} / "
+            f"{r['policy+search_seconds']:.1f} |"
+        )
+    lines += ["", "↑: ratio to the proven lower bound (the optimum is not proven), so the true ratio is lower.", ""]
+    lines += ["Targets:", "", *summary_lines(rows)]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    """The command line (see the module docstring)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m uavswarm.planners.generalist_table", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--split", default="test,paper", help="comma-separated: " + ", ".join(SPLITS))
+    parser.add_argument("--checkpoint", default=str(SHIPPED_CHECKPOINT))
+    parser.add_argument("--search-seconds", type=float, default=10.0)
+    parser.add_argument("--rollouts", type=int, default=256)
+    parser.add_argument("--baselines", type=Path, default=DEFAULT_BASELINES)
+    parser.add_argument("--out-dir", type=Path, default=DEFAULT_OUT_DIR)
+    parser.error = lambda message: exit_on_user_error(UavswarmError(message))
+    args = parser.parse_args(argv)
+    try:
+        items = [c for split in args.split.split(",") for c in cases(split.strip())]
+        if not args.baselines.is_file():
+            raise UavswarmError(f"{args.baselines}: no baselines file (run python -m uavswarm.planners.baselines)")
+        baselines = read_baselines(args.baselines)
+        import torch
+
+        torch.set_num_threads(1)
+        policy = run_policy(items, args.out_dir / "policy.csv", args.checkpoint, args.search_seconds, args.rollouts)
+        rows = case_rows(items, baselines, policy)
+    except UavswarmError as error:
+        exit_on_user_error(error)
+    _write(args.out_dir / "table.csv", tuple(rows[0]), rows)
+    (args.out_dir / "table.md").write_text(markdown(rows, args.checkpoint, args.search_seconds, args.rollouts))
+    print("\n".join(summary_lines(rows)))
+    print(f"table: {args.out_dir / 'table.md'}")
+
+
+if __name__ == "__main__":
+    main()

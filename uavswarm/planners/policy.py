@@ -1,0 +1,69 @@
+"""``planner=policy``: the generalist policy flies the map, with an optional search at plan time.
+
+The greedy flight of the checkpoint's policy comes first (every valid move scored, the best
+taken; the fallback of :mod:`uavswarm.algorithms.generalist.policy` finishes any coverage the
+policy stalls on). With ``rollouts=K`` the search flies ``K`` more flights drawing each move from
+the softmax of the Q-values at :data:`SEARCH_TEMPERATURE`, in batches of :data:`SEARCH_BATCH`
+from the stream ``seed``, until the ``K`` are flown or the time limit passes, and keeps the
+flight with the fewest total actions (the greedy one on ties). Given the seed and ``K``, and a
+time limit that is not reached, the plan is the same on every run.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from uavswarm.planners.grid import Deadline, Grid
+from uavswarm.task.maps import MOVES
+
+SHIPPED_CHECKPOINT = Path(__file__).resolve().parents[1] / "data" / "generalist.pt"
+SEARCH_TEMPERATURE = 1.0
+SEARCH_BATCH = 16
+
+
+@lru_cache(maxsize=4)
+def _network(path: str):
+    from uavswarm.algorithms.generalist.policy import load_weights
+
+    return load_weights(path)[0]
+
+
+def policy(
+    grid: Grid, deadline: Deadline, checkpoint: str = "", rollouts: int = 0, seed: int = 0
+) -> tuple[list[list[int]], dict]:
+    """One walk per UAV from the policy's best flight, and what the plan's ``details`` record."""
+    import torch
+
+    from uavswarm.algorithms.generalist.policy import fly_policy
+
+    path = str(Path(checkpoint) if checkpoint else SHIPPED_CHECKPOINT)
+    net = _network(path)
+    layout = grid.layout
+    best = fly_policy(net, layout)[0]
+    greedy_total, flown = best.total_actions, 1
+    generator = torch.Generator().manual_seed(seed)
+    while flown - 1 < rollouts and not deadline.passed():
+        batch = min(SEARCH_BATCH, rollouts - (flown - 1))
+        for flight in fly_policy(net, layout, batch, SEARCH_TEMPERATURE, generator):
+            if flight.total_actions < best.total_actions:
+                best = flight
+        flown += batch
+    details = {
+        "checkpoint": path,
+        "fallback_moves": best.fallback_moves,
+        "flights": flown,
+        "greedy_total_actions": greedy_total,
+    }
+    return walks_of(grid, best.actions), details
+
+
+def walks_of(grid: Grid, actions: list[int]) -> list[list[int]]:
+    """The cell walks of a flight whose action ``t`` is UAV ``t mod n``'s (all moves valid)."""
+    n = grid.n_uavs
+    walks = [[s] for s in grid.starts]
+    for t, action in enumerate(actions):
+        r, c = grid.cells[walks[t % n][-1]]
+        dr, dc = MOVES[action]
+        walks[t % n].append(grid.index[(r + dr, c + dc)])
+    return walks
