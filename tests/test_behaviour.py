@@ -66,4 +66,6 @@ def test_plan_matches_the_snapshot(planner):
     plan = plan_to_dict(make_plan(load_map("9x9", 3), planner))
     for figures in (plan, expected):
         figures.pop("seconds")
+    # the gap is new since the snapshot: value over bound, minus one
+    assert plan.pop("gap") == pytest.approx(expected["total_actions"] / expected["bound"] - 1)
     assert plan == expected

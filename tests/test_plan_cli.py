@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "RL_WARNINGS": "0", "PYTHONWARNINGS": "ignore"}
 HAS_ORTOOLS = importlib.util.find_spec("ortools") is not None
 SCHEMA = {"map", "planner", "objective", "total_actions", "cycles", "sum_path_lengths", "invalid_actions", "covered",
-          "optimal", "bound", "seconds", "actions"}  # fmt: skip
+          "optimal", "bound", "seconds", "actions", "gap"}  # fmt: skip
 
 
 def plan(*args, cwd=ROOT):

@@ -1,4 +1,4 @@
-"""Speed figures: ``python -m uavswarm.bench [env] [--threads N]`` (``make bench``).
+"""Speed figures: ``python -m uavswarm.bench [env|train|planners|policy] [--threads N]`` (``make bench``).
 
 Each benchmark prints its configuration and its figures. Timings are wall-clock medians of
 repeated blocks after a warm-up, so that one slow block (the other core busy) does not dominate.
@@ -128,6 +128,32 @@ def bench_train(args: argparse.Namespace) -> None:
             f"[train] mode={mode:6s}: {updates / seconds:8.1f} agent-actions/s  {per_action * 1e3:6.2f} ms/action  "
             f"{gflops:6.1f} GFLOP/s = {gflops / ceiling:5.1%} of the ceiling  "
             f"x{5 / per_action:,.0f}-x{14 / per_action:,.0f} the authors' 5-14 s/action"
+        )
+
+
+@benchmark("policy")
+def bench_policy(args: argparse.Namespace) -> None:
+    """Plan time of ``planner=policy``'s greedy flight on generated maps up to 32x32 with 8 UAVs."""
+    from uavswarm.algorithms.generalist.policy import fly_policy, load_weights
+    from uavswarm.planners.policy import SHIPPED_CHECKPOINT
+    from uavswarm.task.generator import MapSpec, generate_map
+
+    if not SHIPPED_CHECKPOINT.is_file():
+        print(f"[policy] skipped: no shipped checkpoint at {SHIPPED_CHECKPOINT} (make generalist)")
+        return
+    net, _ = load_weights(SHIPPED_CHECKPOINT)
+    print(f"[policy] checkpoint={SHIPPED_CHECKPOINT.name} threads={torch.get_num_threads()} device=cpu")
+    for size, uavs in ((9, 3), (16, 4), (32, 8)):
+        layout = generate_map(MapSpec(size, size, 0.15, "mixed", "corner", uavs, seed=0))
+        flights: list = []
+        seconds = median_seconds(
+            lambda layout=layout, flights=flights: flights.append(fly_policy(net, layout)[0]), blocks=3
+        )
+        flight = flights[-1]
+        print(
+            f"[policy] {size}x{size} free={layout.free_cells} uavs={uavs}: {flight.total_actions} actions, "
+            f"{seconds:.2f} s per plan, {flight.total_actions / seconds:,.0f} actions/s, "
+            f"{flight.fallback_moves} fallback moves"
         )
 
 

@@ -95,7 +95,8 @@ def check_map_size(map_cfg: dict, uavs: int) -> None:
 
 def summary_text(plan: Plan) -> str:
     """The plan's figures, one per line."""
-    proof = "proven optimal" if plan.optimal else f"not proven optimal (lower bound {plan.bound})"
+    gap = "" if plan.gap is None else f", gap at most {100 * plan.gap:.1f}%"
+    proof = "proven optimal" if plan.optimal else f"not proven optimal (lower bound {plan.bound}{gap})"
     uavs = len(plan.map.starts)
     return "\n".join(
         [
@@ -105,6 +106,7 @@ def summary_text(plan: Plan) -> str:
             f"sum of path lengths: {plan.sum_path_lengths}",
             f"covered: {plan.covered}",
             f"seconds: {plan.seconds:.2f}",
+            *(f"{key.replace('_', ' ')}: {value}" for key, value in plan.details.items()),
         ]
     )
 

@@ -74,6 +74,14 @@ class Plan:
         """The plan's figure under its objective."""
         return objective_value(self, self.objective)
 
+    @property
+    def gap(self) -> float | None:
+        """How far the plan may be from the optimum: ``value / bound - 1`` (0 when proven optimal;
+        None without a positive bound or for a plan that does not cover the map)."""
+        if not self.covered or not self.bound:
+            return None
+        return self.value / self.bound - 1.0
+
 
 @dataclass(frozen=True)
 class _Planner:

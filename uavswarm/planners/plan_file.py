@@ -4,8 +4,11 @@
 {"map": {"name", "grid", "starts"}, "planner", "objective",
  "total_actions", "cycles", "sum_path_lengths", "invalid_actions", "covered",
  "optimal", "bound", "seconds", "actions": [[action codes of UAV 0], [UAV 1], ...],
- "details": {...}}
+ "gap", "details": {...}}
 ```
+
+``gap`` is ``value / bound - 1`` of the objective's value (null without a positive bound or
+coverage): how far above the optimum the plan may be; a reader recomputes it.
 
 ``details`` (optional) holds a planner's own figures as JSON scalars, e.g. ``planner=policy``'s
 ``fallback_moves``.
@@ -69,6 +72,7 @@ def plan_to_dict(plan: Plan) -> dict:
         "objective": plan.objective,
         **{key: getattr(plan, key) for key in FIGURES},
         "actions": plan.actions,
+        "gap": plan.gap,
         **({"details": dict(plan.details)} if plan.details else {}),
     }
 

@@ -59,11 +59,16 @@ def policy(
 
 
 def walks_of(grid: Grid, actions: list[int]) -> list[list[int]]:
-    """The cell walks of a flight whose action ``t`` is UAV ``t mod n``'s (all moves valid)."""
+    """The cell walks of a flight whose action ``t`` is UAV ``t mod n``'s.
+
+    Every move is valid (they are masked) except those of a UAV walled in on its start, which
+    has none: it stays, as :func:`~uavswarm.planners.flight.fly` flies a walk that is over."""
     n = grid.n_uavs
     walks = [[s] for s in grid.starts]
     for t, action in enumerate(actions):
         r, c = grid.cells[walks[t % n][-1]]
         dr, dc = MOVES[action]
-        walks[t % n].append(grid.index[(r + dr, c + dc)])
+        target = grid.index.get((r + dr, c + dc))
+        if target is not None:
+            walks[t % n].append(target)
     return walks

@@ -130,7 +130,9 @@ class GeneralistRun:
         )
         self.policy = TensorDictSequential(actor, self.explore)
         self.loss, self.updater, self.optimizer = make_loss(cfg, actor)
-        self.memory = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size)
+        self.memory = TensorDictReplayBuffer(
+            storage=LazyTensorStorage(cfg.buffer_size, device=cfg.device), batch_size=cfg.batch_size
+        )
         torch.manual_seed(cfg.seed)
         self.collector = Collector(
             self.env, self.policy, frames_per_batch=cfg.envs, total_frames=-1, auto_register_policy_transforms=False
