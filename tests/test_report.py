@@ -294,6 +294,10 @@ def test_report_md_layout_missing_jobs_and_figures(sweep):
     assert "44.8 ± 4.9 [×1.49]" in two and "61.0 ± 2.9 (4/5)" in two
     assert "Kruskal-Wallis" in text and "Tukey HSD" in text and "| n/a | all values are equal |" in text
     assert "7 of 50 jobs of the paper's grid are present." in text
+    # beside the paper's published Table, labelled with what the sweep is (4 episodes, 40 cycles)
+    assert "## Beside the paper's Table" in text and "## The paper's claims" in text
+    assert "3-5 seeds, 4 episodes, 40 cycles — a smoke test, not the paper's protocol" in text
+    assert {"paper", "claims"} <= set(report.files) and len(read_csv(root / "paper_comparison.csv")) == 50
     assert "9x9_3uav_global_puente2022" in text and "5x5_2uav_local_proposed," not in text
     assert "7x7_3uav_global_proposed" in text.split("without results.json")[1]
     assert len(report.missing) == 43

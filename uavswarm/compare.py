@@ -1,6 +1,9 @@
 """Entry point: ``python -m uavswarm.compare DQN_DIR [--paper DIR]`` — the DQN against the optimum.
 
-Writes ``comparison.csv`` and ``comparison.md`` into ``DQN_DIR``; the work is done by
+Beside the DQN: the paper's published Table (``docs/paper_table.csv``) and, with ``--paper``,
+the reproduced paper system, labelled with that sweep's protocol (e.g. "reproduction (paper-quick:
+3 seeds, 4 episodes, 200 cycles — a smoke test, not the paper's protocol)"). Writes
+``comparison.csv`` and ``comparison.md`` into ``DQN_DIR``; the work is done by
 :func:`uavswarm.analysis.compare.write_comparison`.
 """
 
@@ -18,10 +21,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m uavswarm.compare", description=__doc__.splitlines()[0])
     parser.add_argument("directory", type=Path, help="a make dqn-table sweep (DQN runs and plan.json files)")
     parser.add_argument("--paper", type=Path, default=None, help="a paper sweep: the proposed system's column")
+    parser.add_argument(
+        "--paper-table", type=Path, default=None, help="the paper's published Table (default: docs/paper_table.csv)"
+    )
     args = parser.parse_args(argv)
     try:
         try:
-            text = write_comparison(args.directory, args.paper)
+            text = write_comparison(args.directory, args.paper, args.paper_table)
         except PermissionError as error:  # a sweep directory the user may read but not write
             raise UavswarmError(f"cannot write the comparison: {error}") from None
     except UavswarmError as error:

@@ -3,8 +3,11 @@
 Reads the ``model=dqn`` runs and the planners' ``plan.json`` files under ``DQN_DIR`` (a
 ``make dqn-table`` sweep) and, with ``--paper``, the proposed system's runs of a paper sweep,
 and writes ``comparison.csv`` and ``comparison.md`` into ``DQN_DIR``: per map, swarm size and
-mode the proven optimum, the reproduced paper system (best training episode and greedy policy,
-means over seeds), the DQN's greedy policy (mean over the seeds that cover, and how many do), its
+mode the proven optimum, the paper's published Table for the proposed system
+(``docs/paper_table.csv``: mean ± std of the best total actions over 5 seeds), the reproduced
+paper system (best training episode and greedy policy, means over seeds; its columns are labelled
+with that sweep's protocol, :func:`uavswarm.analysis.paper.protocol_label`, so that a quick sweep
+is never taken for the paper), the DQN's greedy policy (mean over the seeds that cover, and how many do), its
 ratio to the optimum (only when every seed covers) and the DQN's training time.
 
 Only validated files count: a ``results.json`` or ``plan.json`` that fails its check is skipped
@@ -18,15 +21,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uavswarm.analysis.sweep import scan
+from uavswarm.analysis import paper as published
+from uavswarm.analysis.sweep import JobKey, scan
 from uavswarm.analysis.table import Row, build_rows, planner_yardsticks
 from uavswarm.analysis.writers import fixed, md_table, plus_minus, staged_outputs, write_csv
 from uavswarm.errors import UavswarmError
 from uavswarm.results import TIMING_FILE, ResultsError, mean_std, read_timing
 
-COLUMNS = ["map", "uavs", "mode", "optimum", "paper_best", "paper_greedy", "paper_greedy_covered",
-           "dqn_greedy_mean", "dqn_greedy_std", "dqn_covered", "seeds", "ratio", "within_1_25",
-           "train_seconds"]  # fmt: skip
+COLUMNS = ["map", "uavs", "mode", "optimum", "published_mean", "published_std", "paper_protocol", "paper_best",
+           "paper_greedy", "paper_greedy_covered", "dqn_greedy_mean", "dqn_greedy_std", "dqn_covered", "seeds",
+           "ratio", "within_1_25", "train_seconds"]  # fmt: skip
 TARGET = 1.25
 
 
@@ -72,13 +76,25 @@ class Comparison:
 
     records: list[dict]
     notes: list[str] = field(default_factory=list)
+    label: str | None = None  # what the reproduced paper system's columns are (None: no --paper)
 
 
-def compare(dqn_dir: Path, paper_dir: Path | None = None) -> Comparison:
+def _published(paper_table: Path | None, notes: list[str]) -> dict:
+    """The paper's Table by the report's key; empty, with a note, when the default file is absent."""
+    if paper_table is None:
+        if not published.PAPER_TABLE.is_file():
+            notes.append(f"{published.PAPER_TABLE} not found: no published column")
+            return {}
+        paper_table = published.PAPER_TABLE
+    return published.read_paper_table(paper_table)
+
+
+def compare(dqn_dir: Path, paper_dir: Path | None = None, paper_table: Path | None = None) -> Comparison:
     """One record per DQN configuration (None where unknown), and the notes.
 
     Raises:
-        UavswarmError: ``dqn_dir`` holds no valid finished ``model=dqn`` run.
+        UavswarmError: ``dqn_dir`` holds no valid finished ``model=dqn`` run, or the paper's
+            table (``paper_table``, default ``docs/paper_table.csv``) is malformed.
     """
     found = scan(dqn_dir)
     if not found.runs:
@@ -90,13 +106,16 @@ def compare(dqn_dir: Path, paper_dir: Path | None = None) -> Comparison:
     seeds_in = {run.path: len(run.results["runs"]) for run in found.runs}
     paper_rows: dict[tuple, Row] = {}
     plans = dict(found.plans)
+    label = None
+    table = _published(None if paper_table is None else Path(paper_table), notes)
     if paper_dir is not None:
         paper = scan(paper_dir)
         notes += [f"{path}: skipped: {why}" for path, why in paper.skipped]
         plans.update(paper.plans)
         for r in build_rows(paper.runs):
-            if r.key.model == "proposed":
+            if r.key.model == published.PROPOSED:
                 paper_rows[(r.key.map, r.key.uavs, _mode(r.key))] = r
+        label = published.protocol_label(list(paper_rows.values()), Path(paper_dir).resolve().name)
     yardsticks, planner_notes = planner_yardsticks(plans, rows)
     notes += planner_notes
     records = []
@@ -107,6 +126,8 @@ def compare(dqn_dir: Path, paper_dir: Path | None = None) -> Comparison:
         greedy = mean_std(row.eval_values)
         covered, seeds = len(row.eval_values), len(row.seeds)
         paper = paper_rows.get((k.map, k.uavs, _mode(k)))
+        # one UAV: the paper's baseline, which the report's key names local
+        cell = table.get(JobKey(k.map, k.uavs, "local" if k.uavs == 1 else k.mode, published.PROPOSED))
         ratio = greedy["mean"] / optimum if optimum and covered == seeds and covered else None
         records.append(
             {
@@ -114,6 +135,9 @@ def compare(dqn_dir: Path, paper_dir: Path | None = None) -> Comparison:
                 "uavs": k.uavs,
                 "mode": _mode(k),
                 "optimum": optimum,
+                "published_mean": cell.mean if cell else None,
+                "published_std": cell.std if cell else None,
+                "paper_protocol": label if paper else None,
                 "paper_best": mean_std(paper.best_values)["mean"] if paper and paper.best_values else None,
                 "paper_greedy": mean_std(paper.eval_values)["mean"] if paper and paper.eval_values else None,
                 "paper_greedy_covered": f"{len(paper.eval_values)}/{len(paper.seeds)}" if paper else None,
@@ -126,12 +150,12 @@ def compare(dqn_dir: Path, paper_dir: Path | None = None) -> Comparison:
                 "train_seconds": _seconds(row, seeds_in, notes),
             }
         )
-    return Comparison(records, notes)
+    return Comparison(records, notes, label)
 
 
-def comparison_records(dqn_dir: Path, paper_dir: Path | None = None) -> list[dict]:
+def comparison_records(dqn_dir: Path, paper_dir: Path | None = None, paper_table: Path | None = None) -> list[dict]:
     """One record per DQN configuration (columns :data:`COLUMNS`, None where unknown)."""
-    return compare(dqn_dir, paper_dir).records
+    return compare(dqn_dir, paper_dir, paper_table).records
 
 
 def _cell(value: float | None, digits: int = 1) -> str:
@@ -139,10 +163,14 @@ def _cell(value: float | None, digits: int = 1) -> str:
     return str(value) if isinstance(value, int) else fixed(value, digits, missing="-")
 
 
-def comparison_markdown(records: list[dict], notes: list[str] | tuple[str, ...] = ()) -> str:
-    """The README's table: one line per configuration; then the notes, if any."""
-    header = ["map", "UAVs", "mode", "optimum", "paper best", "paper greedy", "DQN greedy", "covering seeds",
-              "ratio", "within 1.25", "training (s)"]  # fmt: skip
+def comparison_markdown(records: list[dict], notes: list[str] | tuple[str, ...] = (), label: str | None = None) -> str:
+    """The README's table: one line per configuration; then the notes, if any.
+
+    ``label`` names the reproduced paper system's runs (:func:`uavswarm.analysis.paper.protocol_label`);
+    without it their columns say "reproduction"."""
+    repro = label or "reproduction"
+    header = ["map", "UAVs", "mode", "optimum", "paper's Table (published)", f"{repro}: best", f"{repro}: greedy",
+              "DQN greedy", "covering seeds", "ratio", "within 1.25", "training (s)"]  # fmt: skip
     body = []
     for r in records:
         paper_greedy = _cell(r["paper_greedy"])
@@ -154,6 +182,7 @@ def comparison_markdown(records: list[dict], notes: list[str] | tuple[str, ...] 
                 str(r["uavs"]),
                 r["mode"],
                 _cell(r["optimum"]),
+                plus_minus(r["published_mean"], r["published_std"], missing="-"),
                 _cell(r["paper_best"]),
                 paper_greedy,
                 plus_minus(r["dqn_greedy_mean"], r["dqn_greedy_std"], missing="-"),
@@ -166,12 +195,19 @@ def comparison_markdown(records: list[dict], notes: list[str] | tuple[str, ...] 
     met = sum(r["within_1_25"] for r in records)
     summary = f"{met} of {len(records)} configurations within {TARGET} times the optimum on every seed."
     lines = [*md_table(header, body), "", summary]
+    lines += [
+        "",
+        "paper's Table (published): the proposed system's mean ± std of the best total actions over 5 seeds "
+        "(docs/paper_table.csv; the paper's runs were cut by a wall-clock limit).",
+    ]
     if notes:
         lines += ["", "Notes:", "", *(f"- {n}" for n in notes)]
     return "\n".join(lines) + "\n"
 
 
-def write_comparison(dqn_dir: str | Path, paper_dir: str | Path | None = None) -> str:
+def write_comparison(
+    dqn_dir: str | Path, paper_dir: str | Path | None = None, paper_table: str | Path | None = None
+) -> str:
     """Write ``comparison.csv`` and ``comparison.md`` into ``dqn_dir``; return the Markdown.
 
     Both or neither: they are staged inside ``dqn_dir`` and moved into place together, so an
@@ -183,8 +219,8 @@ def write_comparison(dqn_dir: str | Path, paper_dir: str | Path | None = None) -
     for d in (dqn_dir, paper_dir):
         if d is not None and not d.is_dir():
             raise UavswarmError(f"{d}: no such directory")
-    result = compare(dqn_dir, paper_dir)
-    text = comparison_markdown(result.records, result.notes)
+    result = compare(dqn_dir, paper_dir, None if paper_table is None else Path(paper_table))
+    text = comparison_markdown(result.records, result.notes, result.label)
     with staged_outputs(dqn_dir, ("comparison.csv", "comparison.md")) as staging:
         write_csv(staging / "comparison.csv", COLUMNS, result.records)
         (staging / "comparison.md").write_text(text)

@@ -185,10 +185,16 @@ def markdown(
     figures: dict[str, Path],
     missing: Sequence[JobKey],
     notes: Sequence[str],
+    protocol: str = "",
+    paper: Sequence[str] = (),
 ) -> str:
-    """The whole ``report.md`` of a sweep directory; ``figures`` maps captions to PNG paths."""
+    """The whole ``report.md`` of a sweep directory; ``figures`` maps captions to PNG paths;
+    ``protocol`` says what the runs are (:func:`uavswarm.analysis.paper.protocol_label`) and
+    ``paper`` holds the sections on the paper's Table and claims."""
     out = [f"# Results: {directory}", ""]
     out += [f"{len(rows)} configuration(s) from {len(found.runs)} run(s)."]
+    if protocol:
+        out.append(f"- what this is: {protocol}")
     out += settings_lines(rows)
     out += [
         "",
@@ -220,6 +226,7 @@ def markdown(
             "",
         ]
         out += planners_section(rows, yardsticks)
+    out += list(paper)
     out += [
         "",
         f"## Statistics (alpha = {ALPHA})",

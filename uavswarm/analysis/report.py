@@ -9,7 +9,12 @@ and writes into ``SWEEP_DIR``:
   the ratios to the optimum;
 - ``stats.csv``: Shapiro-Wilk per distribution, Kruskal-Wallis per map and swarm size across
   configurations, Tukey's HSD per pair (alpha 0.1), for the best and the greedy total actions;
-- ``report.md``: the tables in the paper's layout, the statistics, the missing jobs, the figures;
+- ``paper_comparison.csv``: each cell of the paper's published Table (``docs/paper_table.csv``)
+  beside the sweep's: both means ± stds, the ratio, Welch's t-test from summary statistics
+  (:mod:`uavswarm.analysis.paper`);
+- ``claims.csv``: every comparison behind the paper's four claims, in its numbers and the sweep's;
+- ``report.md``: the tables in the paper's layout, the statistics, the comparison with the paper's
+  Table and its claims (labelled with the sweep's protocol), the missing jobs, the figures;
 - ``figures/``: box plots, learning curves and best paths (PNG).
 
 Only validated files count (:func:`uavswarm.analysis.sweep.scan`); the others are listed in
@@ -23,6 +28,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from uavswarm.analysis import paper as published
 from uavswarm.analysis.markdown import markdown
 from uavswarm.analysis.stats import ALPHA, TestResult, kruskal_wallis, shapiro_wilk, tukey_hsd
 from uavswarm.analysis.sweep import PAPER_MODELS, JobKey, paper_grid, scan
@@ -114,16 +120,38 @@ def _safe(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
 
 
-OUTPUTS = ("table.csv", "stats.csv", "report.md", "figures")
+OUTPUTS = ("table.csv", "stats.csv", "paper_comparison.csv", "claims.csv", "report.md", "figures")
 
 
-def make_report(directory: str | Path, figures: bool = True) -> Report:
-    """Write ``table.csv``, ``stats.csv``, ``report.md`` and ``figures/`` into ``directory``.
+def _paper_lines(rows: list[Row], paper_table: Path | None, name: str, notes: list[str]) -> tuple[list[str], dict]:
+    """The report's sections on the paper's Table and claims, and the CSV records behind them."""
+    ours = [r for r in rows if r.key.model in PAPER_MODELS]
+    label = published.protocol_label(ours or rows, name)
+    if paper_table is None:
+        if not published.PAPER_TABLE.is_file():
+            notes.append(f"{published.PAPER_TABLE} not found: no comparison with the paper's Table")
+            return [], {"label": label}
+        paper_table = published.PAPER_TABLE
+    table = published.read_paper_table(paper_table)
+    if not ours:
+        return [], {"label": label}  # a sweep of other models: nothing to put beside the paper's
+    comparison = published.paper_comparison(ours, table, label)
+    claims = published.claims(table, ours)
+    lines = published.comparison_section(comparison, label) + published.claims_section(claims, label)
+    return lines, {"label": label, "comparison": comparison, "claims": claims}
 
-    All or none: they are written into a staging folder inside ``directory`` and moved into
-    place only once every one is complete, so an error leaves the previous outputs untouched.
 
-    Raises :class:`UavswarmError` when the directory does not exist or holds no valid finished run.
+def make_report(directory: str | Path, figures: bool = True, paper_table: str | Path | None = None) -> Report:
+    """Write ``table.csv``, ``stats.csv``, ``paper_comparison.csv``, ``claims.csv``, ``report.md``
+    and ``figures/`` into ``directory``.
+
+    ``paper_table`` is the paper's published Table (default ``docs/paper_table.csv``; when that
+    default is absent the comparison is left out with a note). All or none: the outputs are
+    written into a staging folder inside ``directory`` and moved into place only once every one
+    is complete, so an error leaves the previous outputs untouched.
+
+    Raises :class:`UavswarmError` when the directory does not exist, holds no valid finished run,
+    or the paper's table is malformed.
     """
     directory = Path(directory)
     if not directory.is_dir():
@@ -141,16 +169,27 @@ def make_report(directory: str | Path, figures: bool = True) -> Report:
     report.missing = [k for k in paper_grid() if k not in present]
     if not set(PAPER_MODELS) & {r.key.model for r in rows}:
         report.missing = []  # a sweep of other models: the paper's grid is not what it set out to run
+    paper_lines, paper = _paper_lines(
+        rows, None if paper_table is None else Path(paper_table), directory.resolve().name, report.notes
+    )
     with staged_outputs(directory, OUTPUTS) as staging:
         write_csv(staging / "table.csv", TABLE_COLUMNS, table_records(rows, yardsticks, directory))
         stats = statistics_records(rows)
         write_csv(staging / "stats.csv", STATS_COLUMNS, stats)
+        if "comparison" in paper:
+            write_csv(staging / "paper_comparison.csv", published.COMPARISON_COLUMNS, paper["comparison"])
+            write_csv(staging / "claims.csv", published.CLAIM_COLUMNS, paper["claims"])
         drawn = _figures(staging / "figures", rows, yardsticks) if figures else {}
         # the figures' paths once in place: report.md links them relative to the sweep directory
         pictures = {caption: directory / "figures" / path.name for caption, path in drawn.items()}
-        text = markdown(directory, rows, found, yardsticks, stats, pictures, report.missing, report.notes)
+        text = markdown(
+            directory, rows, found, yardsticks, stats, pictures, report.missing, report.notes,
+            protocol=paper["label"], paper=paper_lines,
+        )  # fmt: skip
         (staging / "report.md").write_text(text)
     report.files.update({"table": directory / "table.csv", "stats": directory / "stats.csv"})
+    if "comparison" in paper:
+        report.files.update({"paper": directory / "paper_comparison.csv", "claims": directory / "claims.csv"})
     report.files.update({f"figure:{caption}": path for caption, path in pictures.items()})
     report.files["report"] = directory / "report.md"
     return report

@@ -117,3 +117,64 @@ def tukey_hsd(groups: Mapping[str, Values]) -> dict[tuple[str, str], TestResult]
                 TestResult(float(result.statistic[i, j]), float(result.pvalue[i, j])), "Tukey's statistic"
             )
     return out
+
+
+# ---------------------------------------------------------------------------- from summary statistics
+# The paper publishes mean ± std over 5 seeds and nothing else, so its side of any comparison can
+# only be tested from those summary statistics; the reproduction's side goes through the same
+# functions (from its seeds' mean, sample std and n) so that both sides are tested alike.
+
+
+def welch_from_stats(mean_a: float, std_a: float | None, n_a: int, mean_b: float, std_b: float | None, n_b: int):
+    """Welch's two-sided t-test of ``a`` against ``b`` from means, sample stds and sizes.
+
+    The statistic is positive when ``mean_a > mean_b``. Needs n >= 2 and a known std on both
+    sides and not both stds zero.
+    """
+    if n_a < 2 or n_b < 2 or std_a is None or std_b is None:
+        return _na(f"needs at least 2 values on each side, got {n_a} and {n_b}")
+    if std_a == 0 and std_b == 0:
+        return _na("both standard deviations are zero")
+    sps = _scipy_stats()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = sps.ttest_ind_from_stats(mean_a, std_a, n_a, mean_b, std_b, n_b, equal_var=False)
+    return _finite(TestResult(float(res.statistic), float(res.pvalue)), "Welch's t")
+
+
+def variance_ratio_from_stats(std_a: float | None, n_a: int, std_b: float | None, n_b: int) -> TestResult:
+    """The two-sided F-test of equal variances: statistic ``std_a² / std_b²`` on (n_a - 1, n_b - 1)
+    degrees of freedom; p is twice the smaller tail."""
+    if n_a < 2 or n_b < 2 or std_a is None or std_b is None:
+        return _na(f"needs at least 2 values on each side, got {n_a} and {n_b}")
+    if std_b == 0:
+        return _na("the second standard deviation is zero")
+    sps = _scipy_stats()
+    f = (std_a / std_b) ** 2
+    p = min(1.0, 2 * min(float(sps.f.sf(f, n_a - 1, n_b - 1)), float(sps.f.cdf(f, n_a - 1, n_b - 1))))
+    return _finite(TestResult(float(f), p), "the variance ratio")
+
+
+def spearman(a: Values, b: Values) -> TestResult:
+    """Spearman's rank correlation of paired values (n >= 3, neither side constant)."""
+    a, b = [float(v) for v in a], [float(v) for v in b]
+    if len(a) != len(b):
+        raise ValueError("spearman needs paired values")
+    if len(a) < 3:
+        return _na(f"needs at least 3 pairs, got {len(a)}")
+    if _all_equal(a) or _all_equal(b):
+        return _na("one side is constant")
+    sps = _scipy_stats()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = sps.spearmanr(a, b)
+    return _finite(TestResult(float(res.statistic), float(res.pvalue)), "Spearman's rho")
+
+
+def sign_test(k: int, n: int) -> TestResult:
+    """One-sided binomial sign test: are ``k`` successes of ``n`` more than chance (p = 1/2)?
+    The statistic is ``k / n``."""
+    if n < 1:
+        return _na("no comparisons")
+    sps = _scipy_stats()
+    return TestResult(k / n, float(sps.binomtest(k, n, 0.5, alternative="greater").pvalue))
