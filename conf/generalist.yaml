@@ -19,13 +19,15 @@ buffer_size: 50000      # uniform replay memory (transitions, FIFO)
 learning_starts: 2000   # transitions stored before the first update
 update_every: 2         # collector steps (one action in every replica) per gradient step
 grad_clip: 10.0
-epsilon_start: 0.5      # epsilon-greedy over the valid moves, annealed linearly ...
+imitation: 1.0          # weight of DQfD's large-margin loss towards the teacher's moves (0: plain DQN)
+margin: 0.8             # its margin (DQfD's value): the TD loss overrules the teacher past it
+epsilon_start: 0.3      # epsilon-greedy over the valid moves, annealed linearly ...
 epsilon_end: 0.02       # ... to this ...
-epsilon_fraction: 0.4   # ... over this fraction of the steps
+epsilon_fraction: 0.3   # ... over this fraction of the steps
 # experience and bookkeeping
 envs: 32                # replicas stepped together, each on its own map
-steps: 150000           # training budget: collector steps (envs transitions each)
-eval_every: 15000       # steps between greedy flights of the validation maps (best weights kept)
+steps: 80000            # training budget: collector steps (envs transitions each)
+eval_every: 10000       # steps between greedy flights of the validation maps (best weights kept)
 eval_maps: 0            # fly only the first eval_maps validation maps (0: all twelve)
 checkpoint_every: 5000  # steps between checkpoints (0: only at SIGINT/SIGTERM)
 init: ""                # weights to start from (a generalist.pt); "" = a fresh network (from seed)

@@ -93,7 +93,7 @@ def test_an_episode_is_the_paper_metric_and_replays_in_coverage_env():
     td = env.reset()
     actions, rewards = [], 0.0
     while True:
-        a = env.fallback_moves()
+        a = env.shortest_moves()
         assert td["action_mask"][0, a[0]]
         actions.append(int(a[0]))
         td = env.step(td.set("action", a))["next"]
@@ -266,3 +266,38 @@ def test_fields_of_dataclass_are_all_in_the_yaml():
 
     documented = yaml.safe_load((ROOT / "conf" / "generalist.yaml").read_text())
     assert {f.name for f in dataclasses.fields(GeneralistConfig)} == set(documented) - {"hydra", "out"}
+
+
+def test_teacher_moves_into_the_share_and_the_margin_loss_pulls_towards_it():
+    from tensordict import TensorDict
+
+    from uavswarm.algorithms.generalist.trainer import margin_loss
+
+    layout = load_map("8x8", 3)
+    env = TurnCoverageEnv(lambda k: layout, 1, 8, 8, 3)
+    td = env.reset()
+    for _ in range(7):  # a few moves in, the UAVs' shares differ
+        td = env.step(td.set("action", env.shortest_moves()))["next"]
+    share = env.fields()["share"].view(-1)
+    here = int(env.pos[0, env.turn[0]])
+    teacher = int(td["teacher"][0])
+    assert td["action_mask"][0, teacher]
+    dr, dc = MOVES[teacher]
+    there = (here // 8 + dr) * 8 + here % 8 + dc
+    assert share[there] == share[here] - 1  # one step nearer the share's nearest uncovered cell
+
+    class Fixed(torch.nn.Module):
+        def __init__(self, q):
+            super().__init__()
+            self.q = q
+
+        def forward(self, observation, scalars):
+            return self.q.expand(observation.shape[0], 4)
+
+    batch = TensorDict(
+        {"observation": td["observation"], "scalars": td["scalars"], "action_mask": torch.ones(1, 4, dtype=torch.bool),
+         "teacher": torch.tensor([2])}, batch_size=[1],
+    )  # fmt: skip
+    assert float(margin_loss(Fixed(torch.tensor([0.0, 0.0, 1.0, 0.0])), batch, 0.8)) == 0.0  # teacher ahead by 1
+    assert float(margin_loss(Fixed(torch.tensor([0.0, 0.0, 0.5, 0.0])), batch, 0.8)) == pytest.approx(0.3)
+    assert float(margin_loss(Fixed(torch.tensor([2.0, 0.0, 0.0, 0.0])), batch, 0.8)) == pytest.approx(2.8)

@@ -22,7 +22,9 @@ one network reads every map size:
 5. the same for the uncovered cells of its share (all uncovered cells when its share has none);
 6. ``clamp(d_others - d_self, -r, r) / r``: how much nearer the acting UAV is than the others.
 
-and ``scalars``: the acting UAV's distances (overall and within its share) to uncovered cells
+``teacher`` is the move a hand-written rule would take (a shortest path to the nearest uncovered
+cell of the acting UAV's share; :meth:`TurnCoverageEnv.shortest_moves`), which the generalist's
+large-margin loss imitates; ``scalars``: the acting UAV's distances (overall and within its share) to uncovered cells
 over 16, the uncovered fraction, the share's fraction of it, and the swarm size over 8. The
 distances come from :func:`~uavswarm.task.fields.distance_field`, so they are path lengths
 around obstacles over the whole map, whatever the window shows.
@@ -112,6 +114,7 @@ class TurnCoverageEnv(EnvBase):
             observation=Unbounded((B, N_PLANES, K, K), dtype=torch.float32, device=dev),
             scalars=Unbounded((B, N_SCALARS), dtype=torch.float32, device=dev),
             action_mask=Binary(n=N_MOVES, shape=(B, N_MOVES), dtype=torch.bool, device=dev),
+            teacher=Categorical(N_MOVES, shape=(B,), dtype=torch.int64, device=dev),
             uav=Unbounded((B,), dtype=torch.int64, device=dev),
             total_actions=Unbounded((B, 1), dtype=torch.int64, device=dev),
             coverage=Unbounded((B, 1), dtype=torch.float32, device=dev),
@@ -298,6 +301,7 @@ class TurnCoverageEnv(EnvBase):
                 "observation": window.contiguous(),
                 "scalars": scalars,
                 "action_mask": self.valid_moves(),
+                "teacher": self.shortest_moves("share"),
                 "uav": self.turn.clone(),
                 "total_actions": self.actions[:, None].clone(),
                 "coverage": (1.0 - self.left.float() / self.free_cells.float())[:, None],
@@ -306,11 +310,13 @@ class TurnCoverageEnv(EnvBase):
             device=dev,
         )
 
-    def fallback_moves(self) -> torch.Tensor:
-        """``[B]``: the acting UAV's first move (in action order) along a shortest path to the
-        nearest uncovered cell; the documented fallback of ``planner=policy``."""
+    def shortest_moves(self, field: str = "uncovered") -> torch.Tensor:
+        """``[B]``: the acting UAV's first valid move (in action order) along a shortest path to
+        the nearest source of ``field``: ``uncovered`` (any uncovered cell: the documented
+        fallback of ``planner=policy``) or ``share`` (the uncovered cells of its share: the
+        teacher the generalist imitates)."""
         B = self.batch_size[0]
-        d = self.fields()["uncovered"].view(B, -1)
+        d = self.fields()[field].view(B, -1)
         rows = torch.arange(B, device=self.device)
         here = self.pos[rows, self.turn]
         target = (here[:, None] + self._offset).clamp(0, d.shape[1] - 1)

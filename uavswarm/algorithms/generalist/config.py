@@ -33,6 +33,8 @@ class GeneralistConfig:
     learning_starts: int
     update_every: int
     grad_clip: float
+    imitation: float
+    margin: float
     epsilon_start: float
     epsilon_end: float
     epsilon_fraction: float
@@ -69,6 +71,8 @@ def config_from_dict(values: dict) -> GeneralistConfig:
     check_range(cfg.gamma, "gamma", 0.0, 1.0)
     check_range(cfg.tau, "tau", 0.0, 1.0, low_open=True)
     check_range(cfg.grad_clip, "grad_clip", 0.0, 1e9, low_open=True)
+    check_range(cfg.imitation, "imitation", 0.0, 1e6)
+    check_range(cfg.margin, "margin", 0.0, 1e6)
     for key in ("epsilon_start", "epsilon_end", "epsilon_fraction"):
         check_range(getattr(cfg, key), key, 0.0, 1.0)
     if cfg.tune_map:

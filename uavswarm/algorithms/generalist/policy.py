@@ -5,7 +5,7 @@
 (``temperature=0``), or drawn from their softmax at a temperature (the plan-time search). The
 fallback: a UAV that has flown ``stall`` actions without covering a cell is flown, until it
 covers one, along a shortest path to the nearest uncovered cell
-(:meth:`~uavswarm.task.turns.TurnCoverageEnv.fallback_moves`); such actions are counted. Every
+(:meth:`~uavswarm.task.turns.TurnCoverageEnv.shortest_moves`); such actions are counted. Every
 rollout therefore covers the map: a fallback move shortens the way to an uncovered cell.
 """
 
@@ -77,7 +77,7 @@ def fly_policy(
                 action = q.argmax(-1)
             stalled = env.streak[rows, env.turn] >= stall
             if stalled.any():
-                action = torch.where(stalled, env.fallback_moves(), action)
+                action = torch.where(stalled, env.shortest_moves(), action)
                 fallback += (stalled & (length < 0)).long()
             taken.append(action)
             td = env.step(td.set("action", action))["next"]

@@ -4,7 +4,8 @@ TorchRL's pieces throughout: a ``Collector`` steps ``envs`` replicas of
 :class:`~uavswarm.task.turns.TurnCoverageEnv` (each its own map, a new one at every reset) with
 a ``QValueActor`` (invalid moves masked) and ``EGreedyModule`` exploration; transitions go to a
 uniform ``TensorDictReplayBuffer``; ``DQNLoss`` (Double DQN, Huber, TD(0) value estimator) with
-``SoftUpdate`` target updates and Adam learns from it. Every ``eval_every`` steps the greedy
+``SoftUpdate`` target updates and Adam learns from it, with DQfD's large-margin loss towards a
+teacher's moves (:func:`margin_loss`; ``imitation`` weighs it, 0 is plain DQN). Every ``eval_every`` steps the greedy
 policy flies the suite's validation maps (never the test maps) and the weights with the fewest
 total actions per free cell there are kept as ``generalist.pt``.
 
@@ -47,7 +48,7 @@ from uavswarm.task.turns import N_MOVES, TurnCoverageEnv
 
 WEIGHTS_FILE = "generalist.pt"
 SUMMARY_FILE = "training.json"
-STORED = ("observation", "scalars", "action_mask", "action")
+STORED = ("observation", "scalars", "action_mask", "action", "teacher")
 STORED_NEXT = ("observation", "scalars", "action_mask", "reward", "done", "terminated")
 
 
@@ -90,6 +91,17 @@ def make_loss(cfg: GeneralistConfig, actor: QValueActor) -> tuple[DQNLoss, SoftU
     loss = DQNLoss(actor, loss_function="smooth_l1", delay_value=True, double_dqn=True)
     loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
     return loss, SoftUpdate(loss, tau=cfg.tau), torch.optim.Adam(loss.parameters(), lr=cfg.lr)
+
+
+def margin_loss(net: WindowQNet, batch: TensorDict, margin: float) -> torch.Tensor:
+    """DQfD's large-margin loss towards the teacher's moves: ``max_a (Q(s, a) + margin [a != a_T])
+    - Q(s, a_T)``, valid moves only. TorchRL has no such term; it starts the policy as the teacher
+    (a shortest path into the acting UAV's share of the map) and lets the TD loss overrule the
+    teacher where it learns that another move costs ``margin`` actions less."""
+    q = net(batch["observation"], batch["scalars"]).masked_fill(~batch["action_mask"], float("-inf"))
+    teacher = batch["teacher"].unsqueeze(-1)
+    margins = torch.full_like(q, margin).scatter(-1, teacher, 0.0)
+    return ((q + margins).max(-1).values - q.gather(-1, teacher).squeeze(-1)).mean()
 
 
 def validation_score(net: WindowQNet, limit: int = 0, tune_map: str = "") -> tuple[float, list[dict]]:
@@ -228,7 +240,10 @@ class GeneralistRun:
                         returns += data["next", "total_actions"].view(-1)[done].tolist()
                     ready = len(self.memory) >= max(cfg.learning_starts, cfg.batch_size)
                     if ready and self.step % cfg.update_every == 0:
-                        loss = self.loss(self.memory.sample())["loss"]
+                        batch = self.memory.sample()
+                        loss = self.loss(batch)["loss"]
+                        if cfg.imitation > 0:
+                            loss = loss + cfg.imitation * margin_loss(self.net, batch, cfg.margin)
                         self.optimizer.zero_grad()
                         loss.backward()
                         torch.nn.utils.clip_grad_norm_(self.net.parameters(), cfg.grad_clip)
