@@ -4,5 +4,5 @@
 # those fallback moves. Needs no training on the map: the weights come from `make generalist`.
 name: policy
 checkpoint: ""  # a generalist.pt; "" = the shipped weights, uavswarm/data/generalist.pt
-rollouts: 0     # the search: this many more flights drawn from the softmax of the Q-values (temperature 1), best kept; stops at time_limit
+rollouts: 0     # the search: this many more flights drawn from the softmax of the Q-values (temperatures 0.05-1.5), best kept; stops at time_limit
 seed: 0         # the search's random stream

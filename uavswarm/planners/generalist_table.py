@@ -231,7 +231,10 @@ def main(argv: list[str] | None = None) -> None:
         baselines = read_baselines(args.baselines)
         import torch
 
+        from uavswarm.planners.policy import network
+
         torch.set_num_threads(1)
+        network(args.checkpoint)  # loaded once, outside the timed plans
         policy = run_policy(items, args.out_dir / "policy.csv", args.checkpoint, args.search_seconds, args.rollouts)
         rows = case_rows(items, baselines, policy)
     except UavswarmError as error:

@@ -2,11 +2,12 @@
 
 The greedy flight of the checkpoint's policy comes first (every valid move scored, the best
 taken; the fallback of :mod:`uavswarm.algorithms.generalist.policy` finishes any coverage the
-policy stalls on). With ``rollouts=K`` the search flies ``K`` more flights drawing each move from
-the softmax of the Q-values at :data:`SEARCH_TEMPERATURE`, in batches of :data:`SEARCH_BATCH`
-from the stream ``seed``, until the ``K`` are flown or the time limit passes, and keeps the
-flight with the fewest total actions (the greedy one on ties). Given the seed and ``K``, and a
-time limit that is not reached, the plan is the same on every run.
+policy stalls on). With ``rollouts=K`` the search flies ``K`` more flights drawing each move
+from the softmax of the Q-values, flight ``i`` of a batch at temperature
+``SEARCH_TEMPERATURES[i mod 8]`` (0.05 to 1.5), in batches of :data:`SEARCH_BATCH` from the
+stream ``seed``, until the ``K`` are flown or the time limit passes, and keeps the flight with
+the fewest total actions (the greedy one on ties). Given the seed and ``K``, and a time limit
+that is not reached, the plan is the same on every run.
 """
 
 from __future__ import annotations
@@ -18,12 +19,14 @@ from uavswarm.planners.grid import Deadline, Grid
 from uavswarm.task.maps import MOVES
 
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parents[1] / "data" / "generalist.pt"
-SEARCH_TEMPERATURE = 1.0
+# the temperatures of a batch's flights, from nearly greedy to one action per unit of Q
+SEARCH_TEMPERATURES = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5)
 SEARCH_BATCH = 16
 
 
 @lru_cache(maxsize=4)
-def _network(path: str):
+def network(path: str):
+    """The network saved at ``path``, loaded once per process."""
     from uavswarm.algorithms.generalist.policy import load_weights
 
     return load_weights(path)[0]
@@ -38,14 +41,15 @@ def policy(
     from uavswarm.algorithms.generalist.policy import fly_policy
 
     path = str(Path(checkpoint) if checkpoint else SHIPPED_CHECKPOINT)
-    net = _network(path)
+    net = network(path)
     layout = grid.layout
     best = fly_policy(net, layout)[0]
     greedy_total, flown = best.total_actions, 1
     generator = torch.Generator().manual_seed(seed)
     while flown - 1 < rollouts and not deadline.passed():
         batch = min(SEARCH_BATCH, rollouts - (flown - 1))
-        for flight in fly_policy(net, layout, batch, SEARCH_TEMPERATURE, generator):
+        ladder = torch.tensor([SEARCH_TEMPERATURES[i % len(SEARCH_TEMPERATURES)] for i in range(batch)])
+        for flight in fly_policy(net, layout, batch, ladder, generator):
             if flight.total_actions < best.total_actions:
                 best = flight
         flown += batch

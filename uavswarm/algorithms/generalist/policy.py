@@ -2,7 +2,8 @@
 
 :func:`fly_policy` runs ``B`` rollouts of one map side by side in a
 :class:`~uavswarm.task.turns.TurnCoverageEnv`: greedy over the Q-values of the valid moves
-(``temperature=0``), or drawn from their softmax at a temperature (the plan-time search). The
+(``temperature=0``), or drawn from their softmax at a temperature, one per flight (the plan-time
+search). The
 fallback: a UAV that has flown ``stall`` actions without covering a cell is flown, until it
 covers one, along a shortest path to the nearest uncovered cell
 (:meth:`~uavswarm.task.turns.TurnCoverageEnv.shortest_moves`); such actions are counted. Every
@@ -44,7 +45,7 @@ def fly_policy(
     net: torch.nn.Module,
     layout: Map,
     rollouts: int = 1,
-    temperature: float = 0.0,
+    temperature: float | torch.Tensor = 0.0,
     generator: torch.Generator | None = None,
     stall: int | None = None,
 ) -> list[Rollout]:
@@ -71,8 +72,9 @@ def fly_policy(
     with torch.no_grad():
         for t in range(budget):
             q = net(td["observation"], td["scalars"]).masked_fill(~td["action_mask"], float("-inf"))
-            if temperature > 0:
-                action = torch.multinomial(torch.softmax(q / temperature, -1), 1, generator=generator)[:, 0]
+            if torch.is_tensor(temperature) or temperature > 0:
+                scale = torch.as_tensor(temperature, dtype=q.dtype).reshape(-1, 1)
+                action = torch.multinomial(torch.softmax(q / scale, -1), 1, generator=generator)[:, 0]
             else:
                 action = q.argmax(-1)
             stalled = env.streak[rows, env.turn] >= stall
