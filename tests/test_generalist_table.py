@@ -1,0 +1,75 @@
+"""The generalist table: its rows, ratios and target lines from given figures, and the command's
+refusals (no baselines file, a bad search time)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from uavswarm.planners.generalist_table import case_rows, summary_lines
+from uavswarm.task.suite import case
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def figures(total: int, cycles: int, **extra) -> dict:
+    return {"total_actions": total, "cycles": cycles, "seconds": 0.5, **extra}
+
+
+def baseline(total: int, cycles: int, bound: int, proven: bool) -> dict:
+    return figures(total, cycles, height=5, width=5, free_cells=21, bound=bound, optimal=proven)
+
+
+def test_rows_take_the_proven_optimum_or_the_bound_as_reference():
+    item = case("paper-5x5-2uav")
+    baselines = {
+        (item.name, "optimal"): baseline(22, 11, 22, True),
+        (item.name, "greedy"): baseline(24, 12, 20, False),
+        (item.name, "partition"): baseline(30, 15, 20, False),
+        (item.name, "boustrophedon"): baseline(37, 19, 20, False),
+    }
+    policy = [
+        {"case": item.name, "planner": "policy", **figures(26, 13, fallback_moves=2, flights=1)},
+        {"case": item.name, "planner": "policy+search", **figures(23, 12, fallback_moves=0, flights=33)},
+    ]
+    (row,) = case_rows([item], baselines, policy)
+    assert row["reference"] == 22 and row["proven"] and row["best_known"] == 22
+    assert row["policy_ratio"] == pytest.approx(26 / 22) and row["policy+search_cycles"] == 12
+    assert row["fallback_moves"] == 2 and row["flights"] == 33
+    # unproven: the ratio is to the bound
+    baselines[(item.name, "optimal")] = baseline(24, 12, 20, False)
+    (row,) = case_rows([item], baselines, policy)
+    assert row["reference"] == 20 and row["policy_ratio"] == pytest.approx(26 / 20)
+    lines = summary_lines([row])
+    assert lines[0] == "- zero-shot greedy flights with 0 fallback moves: 0 of 1 cases"
+    assert "paper cases (1): mean ratio to the optimum, greedy policy 1.300" in lines[-1]
+
+
+def test_missing_figures_are_named():
+    from uavswarm.errors import UavswarmError
+
+    item = case("paper-5x5-1uav")
+    with pytest.raises(UavswarmError, match="no figures for optimal"):
+        case_rows([item], {}, [])
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "uavswarm.planners.generalist_table", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_bad_input_is_one_line(tmp_path):
+    done = run("--baselines", str(tmp_path / "none.csv"), "--out-dir", str(tmp_path))
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+    assert "no baselines file" in done.stderr
+    done = run("--split", "nope", "--out-dir", str(tmp_path))
+    assert done.returncode == 2 and "unknown split" in done.stderr
+    assert not list(tmp_path.iterdir())  # nothing written
