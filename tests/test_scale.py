@@ -1,0 +1,41 @@
+"""The scale benchmark's rows: the figures of make_plan, the gaps to both bounds, its own process."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from uavswarm.planners import make_plan
+from uavswarm.planners.bounds import Bounds
+from uavswarm.planners.grid import Grid
+from uavswarm.planners.scale import one_plan, scale_map
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_a_row_holds_the_plan_and_both_gaps():
+    row = one_plan(16, 3, "greedy", 10.0)
+    layout = scale_map(16, 3)
+    plan = make_plan(layout, "greedy")
+    assert (row["total_actions"], row["cycles"], row["bound_total"]) == (plan.total_actions, plan.cycles, plan.bound)
+    assert row["bound_makespan"] == Bounds(Grid(layout)).lower_bound("makespan")
+    assert row["gap_total"] == pytest.approx(plan.total_actions / plan.bound - 1, abs=1e-4)
+    assert row["gap_makespan"] == pytest.approx(plan.cycles / row["bound_makespan"] - 1, abs=1e-4)
+    assert len(layout.starts) == 3 and len(set(layout.starts)) == 3  # one start per UAV
+
+
+def test_the_child_process_prints_one_row():
+    done = subprocess.run(
+        [sys.executable, "-m", "uavswarm.planners.scale", json.dumps([16, 3, "boustrophedon", 10])],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    row = json.loads(done.stdout)
+    assert row["planner"] == "boustrophedon" and row["error"] == "" and row["peak_mib"] > 0
