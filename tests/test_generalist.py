@@ -4,7 +4,10 @@ training and its resume, and ``planner=policy`` (fallback, search, plan.json, ba
 from __future__ import annotations
 
 import dataclasses
+import json
 import random
+import subprocess
+import sys
 from collections import deque
 from pathlib import Path
 
@@ -301,3 +304,27 @@ def test_teacher_moves_into_the_share_and_the_margin_loss_pulls_towards_it():
     assert float(margin_loss(Fixed(torch.tensor([0.0, 0.0, 1.0, 0.0])), batch, 0.8)) == 0.0  # teacher ahead by 1
     assert float(margin_loss(Fixed(torch.tensor([0.0, 0.0, 0.5, 0.0])), batch, 0.8)) == pytest.approx(0.3)
     assert float(margin_loss(Fixed(torch.tensor([2.0, 0.0, 0.0, 0.0])), batch, 0.8)) == pytest.approx(2.8)
+
+
+def generalist(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "uavswarm.generalist", *args], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+
+
+def test_the_command_trains_resumes_nothing_twice_and_refuses_bad_input(tmp_path):
+    tiny = ["min_size=5", "max_size=6", "max_uavs=2", "envs=2", "steps=16", "batch_size=8", "buffer_size=64",
+            "learning_starts=16", "eval_every=8", "eval_maps=1", "channels=4", "hidden=8",
+            "progress=false"]  # fmt: skip
+    out = tmp_path / "run"
+    done = generalist(*tiny, f"out={out}")
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((out / "training.json").read_text())
+    assert summary["steps"] == 16 and summary["transitions"] == 32
+    assert [e["step"] for e in summary["history"] if "validation_actions_per_cell" in e] == [8, 16]
+    net, info = load_weights(out / "generalist.pt")
+    assert net.settings() == {"radius": 5, "channels": 4, "hidden": 8} and info["step"] in (8, 16)
+    again = generalist(*tiny, f"out={out}")
+    assert again.returncode == 0 and "skipping" in again.stdout
+    bad = generalist("gamma=2", f"out={tmp_path / 'bad'}")
+    assert bad.returncode == 2 and bad.stderr.strip() == "error: gamma must be in [0.0, 1.0], got 2.0"
