@@ -328,3 +328,11 @@ def test_the_command_trains_resumes_nothing_twice_and_refuses_bad_input(tmp_path
     assert again.returncode == 0 and "skipping" in again.stdout
     bad = generalist("gamma=2", f"out={tmp_path / 'bad'}")
     assert bad.returncode == 2 and bad.stderr.strip() == "error: gamma must be in [0.0, 1.0], got 2.0"
+
+
+def test_a_deadline_drops_the_flights_still_in_the_air(checkpoint):
+    net, _ = load_weights(checkpoint)
+    layout = load_map("6x6", 2)
+    assert fly_policy(net, layout, 4, 1.0, torch.Generator().manual_seed(0), deadline=lambda: True) == []
+    plan = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=1000, time_limit=0.5)
+    assert plan.covered and 1 <= plan.details["flights"] < 1001  # the greedy flight is always flown

@@ -4,10 +4,11 @@ The greedy flight of the checkpoint's policy comes first (every valid move score
 taken; the fallback of :mod:`uavswarm.algorithms.generalist.policy` finishes any coverage the
 policy stalls on). With ``rollouts=K`` the search flies ``K`` more flights drawing each move
 from the softmax of the Q-values, flight ``i`` of a batch at temperature
-``SEARCH_TEMPERATURES[i mod 8]`` (0.05 to 1.5), in batches of :data:`SEARCH_BATCH` from the
-stream ``seed``, until the ``K`` are flown or the time limit passes, and keeps the flight with
-the fewest total actions (the greedy one on ties). Given the seed and ``K``, and a time limit
-that is not reached, the plan is the same on every run.
+``SEARCH_TEMPERATURES[i mod 8]`` (0.05 to 1.5), in batches (:func:`search_batch`: 16 flights on
+small maps, fewer on large ones, so that a batch ends within seconds) from the stream ``seed``,
+until the ``K`` are flown or the time limit passes (flights still in the air then are dropped),
+and keeps the flight with the fewest total actions (the greedy one on ties). Given the seed and
+``K``, and a time limit that is not reached, the plan is the same on every run.
 """
 
 from __future__ import annotations
@@ -22,6 +23,12 @@ SHIPPED_CHECKPOINT = Path(__file__).resolve().parents[1] / "data" / "generalist.
 # the temperatures of a batch's flights, from nearly greedy to one action per unit of Q
 SEARCH_TEMPERATURES = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5)
 SEARCH_BATCH = 16
+SEARCH_BATCH_CELLS = 4096  # free cells x flights per batch at most (at least one flight)
+
+
+def search_batch(free_cells: int) -> int:
+    """Flights flown side by side: :data:`SEARCH_BATCH`, fewer on large maps."""
+    return max(1, min(SEARCH_BATCH, SEARCH_BATCH_CELLS // free_cells))
 
 
 @lru_cache(maxsize=4)
@@ -46,13 +53,16 @@ def policy(
     best = fly_policy(net, layout)[0]
     greedy_total, flown = best.total_actions, 1
     generator = torch.Generator().manual_seed(seed)
-    while flown - 1 < rollouts and not deadline.passed():
-        batch = min(SEARCH_BATCH, rollouts - (flown - 1))
+    attempted = 0
+    while attempted < rollouts and not deadline.passed():
+        batch = min(search_batch(layout.free_cells), rollouts - attempted)
+        attempted += batch
         ladder = torch.tensor([SEARCH_TEMPERATURES[i % len(SEARCH_TEMPERATURES)] for i in range(batch)])
-        for flight in fly_policy(net, layout, batch, ladder, generator):
+        flights = fly_policy(net, layout, batch, ladder, generator, deadline=deadline.passed)
+        for flight in flights:
             if flight.total_actions < best.total_actions:
                 best = flight
-        flown += batch
+        flown += len(flights)
     details = {
         "checkpoint": path,
         "fallback_moves": best.fallback_moves,

@@ -12,6 +12,7 @@ rollout therefore covers the map: a fallback move shortens the way to an uncover
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,8 +49,13 @@ def fly_policy(
     temperature: float | torch.Tensor = 0.0,
     generator: torch.Generator | None = None,
     stall: int | None = None,
+    deadline: Callable[[], bool] | None = None,
 ) -> list[Rollout]:
-    """Fly ``rollouts`` flights of ``net`` over ``layout`` (see the module docstring)."""
+    """Fly ``rollouts`` flights of ``net`` over ``layout`` (see the module docstring).
+
+    ``deadline()`` true stops the flights still in the air: only those already complete are
+    returned (so a search honours its time limit); without it every flight is flown to the end.
+    """
     stall = default_stall(layout) if stall is None else stall
     n = len(layout.starts)
     # between two newly covered cells each UAV flies at most ``stall`` actions before the
@@ -85,12 +91,19 @@ def fly_policy(
             td = env.step(td.set("action", action))["next"]
             ended = td["terminated"][:, 0] & (length < 0)
             length[ended] = t + 1
-            if (length >= 0).all():
+            if (length >= 0).all() or (deadline is not None and deadline()):
                 break
+    if deadline is not None:
+        return [Rollout(r.actions, r.fallback_moves) for r in _complete(taken, length, fallback)]
     if (length < 0).any():
         raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
+    return _complete(taken, length, fallback)
+
+
+def _complete(taken: list[torch.Tensor], length: torch.Tensor, fallback: torch.Tensor) -> list[Rollout]:
+    """The flights that covered the map, from the actions taken by all of them."""
     sequence = torch.stack(taken, 1)  # [B, T]
-    return [Rollout(sequence[b, : length[b]].tolist(), int(fallback[b])) for b in range(rollouts)]
+    return [Rollout(sequence[b, : length[b]].tolist(), int(fallback[b])) for b in range(len(length)) if length[b] >= 0]
 
 
 def save_weights(path: Path, net: torch.nn.Module, info: dict) -> None:
