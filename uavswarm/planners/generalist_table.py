@@ -240,7 +240,8 @@ def main(argv: list[str] | None = None) -> None:
     except UavswarmError as error:
         exit_on_user_error(error)
     _write(args.out_dir / "table.csv", tuple(rows[0]), rows)
-    (args.out_dir / "table.md").write_text(markdown(rows, args.checkpoint, args.search_seconds, args.rollouts))
+    shown = os.path.relpath(args.checkpoint) if Path(args.checkpoint).is_absolute() else args.checkpoint
+    (args.out_dir / "table.md").write_text(markdown(rows, shown, args.search_seconds, args.rollouts))
     print("\n".join(summary_lines(rows)))
     print(f"table: {args.out_dir / 'table.md'}")
 
