@@ -249,7 +249,7 @@ class GeneralistRun:
                         torch.nn.utils.clip_grad_norm_(self.net.parameters(), cfg.grad_clip)
                         self.optimizer.step()
                         self.updater.step()
-                        losses.append(float(loss))
+                        losses.append(float(loss.detach()))
                     progress.update(1)
                     if self.step % 200 == 0:
                         entry = {"step": self.step, "epsilon": float(self.explore.eps)}
