@@ -39,6 +39,15 @@ def scale_map(size: int, uavs: int):
     return generate_map(MapSpec(size, size, 0.1, "blocks", "spread", uavs, seed=size))
 
 
+def peak_resident_kib() -> int:
+    """This process's peak resident memory (``VmHWM``; ``ru_maxrss`` would carry the parent's
+    peak across the fork and exec that started it)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1])
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # not Linux: the best available
+
+
 def one_plan(size: int, uavs: int, planner: str, time_limit: float) -> dict:
     """Plan one case in this process; the row of :data:`COLUMNS` (peak memory of this process)."""
     layout = scale_map(size, uavs)
@@ -57,7 +66,7 @@ def one_plan(size: int, uavs: int, planner: str, time_limit: float) -> dict:
         bound_makespan=makespan_bound,
         gap_makespan=round(plan.cycles / makespan_bound - 1, 4),
         seconds=round(time.perf_counter() - started, 3),
-        peak_mib=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        peak_mib=round(peak_resident_kib() / 1024, 1),
         error="",
     )
     return row
