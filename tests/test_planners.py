@@ -367,3 +367,16 @@ def test_plan_files_round_trip_and_load_from_a_tree(tmp_path):
     (tmp_path / "sweep" / "0" / "plan.json").write_text('{"planner": "greedy"}')
     with pytest.raises(UavswarmError, match="not a plan file"):
         read_plan(tmp_path / "sweep" / "0")
+
+
+@pytest.mark.parametrize(("name", "n"), [("8x8", 3), ("9x9", 2)])
+def test_improve_never_loses_to_its_starting_plans_and_is_deterministic(name, n):
+    layout = load_map(name, n)
+    plan = make_plan(layout, "improve", time_limit=20)
+    again = make_plan(layout, "improve", time_limit=20)
+    assert plan.actions == again.actions and plan.covered
+    starts = [make_plan(layout, p).total_actions for p in ("greedy", "boustrophedon", "partition")]
+    assert plan.total_actions <= min(starts)  # the improved routes, or the best starting plan
+    assert plan.details["kept"] in ("improve", "greedy", "boustrophedon", "partition")
+    assert plan.details["longest_route"] <= plan.details["longest_route_before"]
+    assert_replays(plan)

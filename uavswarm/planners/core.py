@@ -98,6 +98,13 @@ def _policy(grid: Grid, objective: str, deadline: Deadline, options: dict) -> tu
     return walks, None, details
 
 
+def _improve(grid: Grid, objective: str, deadline: Deadline, options: dict) -> tuple[list[Walk], None, dict]:
+    from uavswarm.planners.improve import improve
+
+    walks, details = improve(grid, deadline, objective)
+    return walks, None, details
+
+
 PLANNERS: dict[str, _Planner] = {
     "optimal": _Planner(
         lambda grid, objective, deadline, o: (*optimal(grid, objective, deadline, **o), {}), {"workers": "positive"}
@@ -109,8 +116,10 @@ PLANNERS: dict[str, _Planner] = {
     ),
     "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None, {}), {}),
     "policy": _Planner(_policy, {"checkpoint": "path", "rollouts": "count", "seed": "count"}),
+    "improve": _Planner(_improve, {}),
 }
-# The classical planners: every planner but the learned one, which needs a checkpoint.
+# The classical planners the baselines and benchmarks compare: every planner but the learned one
+# (it needs a checkpoint) and the improvement search (it runs its whole time limit).
 CLASSICAL = ("optimal", "greedy", "partition", "boustrophedon")
 
 

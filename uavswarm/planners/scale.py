@@ -1,7 +1,7 @@
 """The planners at field scale: ``python -m uavswarm.bench scale [--time-limit S] [--out DIR]``.
 
 Generated maps (:mod:`uavswarm.task.generator`: 10% obstacles, blocks, one start per UAV) from
-16x16 with 3 UAVs to 256x256 with 100 UAVs; every classical planner on each, each plan in a
+16x16 with 3 UAVs to 256x256 with 100 UAVs; every classical planner and ``improve`` on each, each plan in a
 fresh process (so that its peak memory is its own), with the time limit. Per size and planner it
 prints and writes (``scale.csv`` and ``scale.png`` in ``--out``, default ``docs/planners/``):
 total actions, makespan (cycles), the proven lower bounds of both, the gaps to them
@@ -27,6 +27,7 @@ from uavswarm.planners.grid import Grid
 from uavswarm.task.generator import MapSpec, generate_map
 
 SIZES = ((16, 3), (32, 8), (64, 16), (128, 32), (256, 100))
+PLANNERS = (*CLASSICAL, "improve")
 COLUMNS = (
     *("size", "uavs", "free_cells", "planner", "total_actions", "bound_total", "gap_total"),
     *("cycles", "bound_makespan", "gap_makespan", "seconds", "peak_mib", "error"),
@@ -76,11 +77,11 @@ def bench_scale(args: argparse.Namespace) -> None:
     """Every classical planner on every size, each in its own process (see the module docstring)."""
     time_limit = float(getattr(args, "time_limit", None) or 60.0)
     out = Path(getattr(args, "out", None) or DEFAULT_OUT)
-    print(f"[scale] sizes={','.join(f'{s}x{s}/{n}' for s, n in SIZES)} planners={','.join(CLASSICAL)} "
+    print(f"[scale] sizes={','.join(f'{s}x{s}/{n}' for s, n in SIZES)} planners={','.join(PLANNERS)} "
           f"time_limit={time_limit:g}s objective=total_actions, one process per plan")  # fmt: skip
     rows = []
     for size, uavs in SIZES:
-        for planner in CLASSICAL:
+        for planner in PLANNERS:
             spec = json.dumps([size, uavs, planner, time_limit])
             done = subprocess.run(
                 [sys.executable, "-m", "uavswarm.planners.scale", spec], capture_output=True, text=True, check=False
@@ -117,7 +118,7 @@ def figure(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, (gap_ax, time_ax) = plt.subplots(1, 2, figsize=(10, 4))
-    for planner in CLASSICAL:
+    for planner in PLANNERS:
         mine = [r for r in rows if r["planner"] == planner and not r.get("error")]
         cells = [r["free_cells"] for r in mine]
         gap_ax.plot(cells, [100 * r["gap_total"] for r in mine], marker="o", label=planner)

@@ -1,0 +1,167 @@
+"""``planner=improve``: the best heuristic plan, then route local search until the time limit.
+
+A plan is read as one *route* per UAV: the cells it is the first to cover, in order, joined by
+shortest paths; every free cell belongs to exactly one route, so every plan covers the map. A
+route's length is the sum of its legs (shortest-path moves), and the longest route is what the
+lock-step figures follow (the makespan, and the total actions, about ``n`` times it). Each round
+takes the longest route and tries its cells, those whose removal shortens it most first: a cell
+moves to the position in another route where it lengthens that route least, when the route
+lengths, longest first, then compare lower (the longest shorter, or as long with the next one
+shorter, and so on). The search
+stops at the time limit or when no such move is left (a local optimum). Deterministic: no
+random draw, ties by cell index.
+
+Starting plans: greedy and boustrophedon, then partition with at most a third of the time left;
+the one with the shortest longest route is improved. Distances are breadth-first searches from
+the cells tried (the grid keeps the last few tables) and searches that stop at their target for
+the legs, so a round costs a few searches of the map.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from itertools import pairwise
+
+from uavswarm.planners.boustrophedon import boustrophedon
+from uavswarm.planners.flight import Walk, fly, objective_value
+from uavswarm.planners.greedy import greedy
+from uavswarm.planners.grid import UNREACHABLE, Deadline, Grid, OutOfTimeError
+from uavswarm.planners.partition import partition
+
+# the length of a leg between cells of different components: no move ever creates one
+FAR = 10**9
+
+
+def routes_of(grid: Grid, walks: list[Walk]) -> list[list[int]]:
+    """Per UAV its start, then the cells it is the first to cover, in the order flown."""
+    flight = fly(grid, walks)
+    position = list(grid.starts)
+    seen = set(position)
+    routes = [[s] for s in position]
+    for cycle in range(max(len(a) for a in flight.actions)):
+        for i, actions in enumerate(flight.actions):
+            if cycle < len(actions):
+                position[i] = _step(grid, position[i], actions[cycle])
+                if position[i] not in seen:
+                    seen.add(position[i])
+                    routes[i].append(position[i])
+    return routes
+
+
+def _step(grid: Grid, cell: int, action: int) -> int:
+    for v in grid.neighbours[cell]:
+        if grid.action(cell, v) == action:
+            return v
+    return cell  # an invalid action leaves the UAV in place
+
+
+def walks_of(grid: Grid, routes: list[list[int]]) -> list[Walk]:
+    """Each route flown along shortest paths between its consecutive cells."""
+    walks = []
+    for route in routes:
+        walk = [route[0]]
+        for a, b in pairwise(route):
+            walk += grid.path(a, b)[1:]
+        walks.append(walk)
+    return walks
+
+
+class RouteSearch:
+    """The local search over ``routes`` (see the module docstring)."""
+
+    def __init__(self, grid: Grid, routes: list[list[int]]):
+        self.grid = grid
+        self.routes = [list(r) for r in routes]
+        self.legs = [[self.d(a, b) for a, b in pairwise(r)] for r in self.routes]
+        self.lengths = [sum(legs) for legs in self.legs]
+
+    def d(self, a: int, b: int) -> int:
+        d = self.grid.distance(a, b)  # searches only as far as b: consecutive cells are mostly near
+        return FAR if d == UNREACHABLE else d
+
+    def key(self, lengths: list[int]) -> tuple[int, ...]:
+        # the lengths longest first, compared in order: shortening one of several longest routes
+        # counts, so ties at the top do not stop the search
+        return tuple(sorted(lengths, reverse=True))
+
+    def round(self, deadline: Deadline | None = None) -> bool:
+        """One improving move, if there is one; False at a local optimum (or the deadline)."""
+        longest = max(range(len(self.routes)), key=lambda i: (self.lengths[i], -i))
+        route, legs = self.routes[longest], self.legs[longest]
+        savings = []
+        for k in range(1, len(route)):
+            after = legs[k] if k < len(legs) else 0
+            bridge = self.d(route[k - 1], route[k + 1]) if k + 1 < len(route) else 0
+            savings.append((legs[k - 1] + after - bridge, -route[k], k, bridge))
+        savings.sort(reverse=True)
+        before = self.key(self.lengths)
+        for saving, _, k, bridge in savings:
+            if deadline is not None and deadline.passed():
+                return False
+            cell = route[k]
+            from_cell = [FAR if d == UNREACHABLE else d for d in self.grid.distances(cell)]
+            best = None
+            for j, other in enumerate(self.routes):
+                if j == longest:
+                    continue
+                for pos in range(1, len(other) + 1):
+                    prev = other[pos - 1]
+                    if pos < len(other):
+                        delta = from_cell[prev] + from_cell[other[pos]] - self.legs[j][pos - 1]
+                    else:
+                        delta = from_cell[prev]
+                    lengths = list(self.lengths)
+                    lengths[longest] -= saving
+                    lengths[j] += delta
+                    candidate = (self.key(lengths), j, pos)
+                    if best is None or candidate < best:
+                        best = candidate
+            if best is not None and best[0] < before:
+                self._move(longest, k, bridge, best[1], best[2])
+                return True
+        return False
+
+    def _move(self, i: int, k: int, bridge: int, j: int, pos: int) -> None:
+        route, legs = self.routes[i], self.legs[i]
+        cell = route.pop(k)
+        if k < len(route):  # it had a successor: its two legs become one
+            legs[k - 1 : k + 1] = [bridge]
+        else:
+            legs.pop(k - 1)
+        self.lengths[i] = sum(legs)
+        other, other_legs = self.routes[j], self.legs[j]
+        other.insert(pos, cell)
+        new = [self.d(other[pos - 1], cell)] + ([self.d(cell, other[pos + 1])] if pos + 1 < len(other) else [])
+        other_legs[pos - 1 : pos] = new if pos + 1 < len(other) else new[:1]
+        self.lengths[j] = sum(other_legs)
+
+
+def improve(grid: Grid, deadline: Deadline, objective: str = "total_actions") -> tuple[list[Walk], dict]:
+    """The improved walks, and the plan's details (starting planner, rounds, longest routes).
+
+    The improved routes are flown and compared, by ``objective``, with every starting plan as
+    flown: the best of them is returned (``details["kept"]`` names it)."""
+    starts = {"greedy": greedy(grid, deadline)}
+    if not deadline.passed():
+        starts["boustrophedon"] = boustrophedon(grid, deadline)
+    if not deadline.passed():
+        with contextlib.suppress(OutOfTimeError):  # no partition in time: the other two
+            starts["partition"] = partition(grid, deadline=Deadline(deadline.left() / 3))
+    searches = {name: RouteSearch(grid, routes_of(grid, walks)) for name, walks in starts.items()}
+    name = min(searches, key=lambda n: searches[n].key(searches[n].lengths))
+    search = searches[name]
+    first = max(search.lengths)
+    rounds = 0
+    while not deadline.passed() and search.round(deadline):
+        rounds += 1
+    improved = walks_of(grid, search.routes)
+    flown = {"improve": improved, **starts}
+    kept = min(flown, key=lambda n: (objective_value(fly(grid, flown[n]), objective), n != "improve"))
+    details = {
+        "start": name,
+        "rounds": rounds,
+        "longest_route_before": first,
+        "longest_route": max(search.lengths),
+        "kept": kept,
+    }
+    return flown[kept], details
