@@ -99,27 +99,31 @@ class RouteSearch:
             if deadline is not None and deadline.passed():
                 return False
             cell = route[k]
-            from_cell = [FAR if d == UNREACHABLE else d for d in self.grid.distances(cell)]
+            from_cell = self._from(cell)
             best = None
             for j, other in enumerate(self.routes):
                 if j == longest:
                     continue
-                for pos in range(1, len(other) + 1):
-                    prev = other[pos - 1]
-                    if pos < len(other):
-                        delta = from_cell[prev] + from_cell[other[pos]] - self.legs[j][pos - 1]
-                    else:
-                        delta = from_cell[prev]
-                    lengths = list(self.lengths)
-                    lengths[longest] -= saving
-                    lengths[j] += delta
-                    candidate = (self.key(lengths), j, pos)
-                    if best is None or candidate < best:
-                        best = candidate
+                # only route j changes with the position: its cheapest one, then the whole key
+                other_legs = self.legs[j]
+                delta, pos = from_cell[other[-1]], len(other)
+                for p in range(1, len(other)):
+                    d = from_cell[other[p - 1]] + from_cell[other[p]] - other_legs[p - 1]
+                    if d < delta or (d == delta and p < pos):
+                        delta, pos = d, p
+                lengths = list(self.lengths)
+                lengths[longest] -= saving
+                lengths[j] += delta
+                candidate = (self.key(lengths), j, pos)
+                if best is None or candidate < best:
+                    best = candidate
             if best is not None and best[0] < before:
                 self._move(longest, k, bridge, best[1], best[2])
                 return True
         return False
+
+    def _from(self, cell: int) -> list[int]:
+        return [FAR if d == UNREACHABLE else d for d in self.grid.distances(cell)]
 
     def _move(self, i: int, k: int, bridge: int, j: int, pos: int) -> None:
         route, legs = self.routes[i], self.legs[i]
