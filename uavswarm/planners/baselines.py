@@ -58,17 +58,19 @@ def baseline_row(item: Case, planner: str, time_limit: float) -> dict[str, str]:
     }
 
 
-def _read_rows(path: Path) -> list[dict[str, str]]:
+def read_rows(path: Path, columns: tuple[str, ...] = COLUMNS, what: str = "baselines") -> list[dict[str, str]]:
+    """The rows of a CSV file whose header must be ``columns`` (one error line otherwise)."""
     with path.open(newline="") as file:
         reader = csv.DictReader(file)
-        if tuple(reader.fieldnames or ()) != COLUMNS:
-            raise UavswarmError(f"{path}: not a baselines file (its columns are not {','.join(COLUMNS)})")
+        if tuple(reader.fieldnames or ()) != columns:
+            raise UavswarmError(f"{path}: not a {what} file (its columns are not {','.join(columns)})")
         return list(reader)
 
 
-def _write_rows(path: Path, rows: list[dict[str, str]]) -> None:
+def write_rows(path: Path, rows: list[dict], columns: tuple[str, ...] = COLUMNS) -> None:
+    """Write ``rows`` under the header ``columns``, atomically."""
     text = io.StringIO()
-    writer = csv.DictWriter(text, COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(text, columns, lineterminator="\n")
     writer.writeheader()
     writer.writerows(rows)
     tmp = path.with_suffix(path.suffix + ".tmp")
@@ -81,7 +83,7 @@ def run_baselines(items: list[Case], out: Path, time_limit: float) -> list[dict[
     if not (math.isfinite(time_limit) and time_limit > 0):  # else every row would record the refusal
         raise UavswarmError(f"--time-limit must be a positive number of seconds, got {time_limit:g}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    rows = _read_rows(out) if out.exists() else []
+    rows = read_rows(out) if out.exists() else []
     done = {(row["case"], row["planner"]) for row in rows}
     for item in items:
         missing = [p for p in CLASSICAL if (item.name, p) not in done]
@@ -92,7 +94,7 @@ def run_baselines(items: list[Case], out: Path, time_limit: float) -> list[dict[
             figures = row["error"] or f"{row['total_actions']} actions, optimal {row['optimal']}, {row['seconds']} s"
             print(f"[baselines] {item.name} {planner}: {figures}", flush=True)
         if missing:
-            _write_rows(out, rows)
+            write_rows(out, rows)
     return rows
 
 
@@ -100,7 +102,7 @@ def read_baselines(path: str | Path) -> dict[tuple[str, str], dict]:
     """The rows of a baselines CSV by (case, planner), typed: ints (None when empty), ``optimal``
     a bool, ``seconds`` a float (None when empty), ``error`` a string."""
     found = {}
-    for row in _read_rows(Path(path)):
+    for row in read_rows(Path(path)):
         typed: dict = dict(row)
         for key in INT_COLUMNS:
             typed[key] = int(row[key]) if row[key] else None

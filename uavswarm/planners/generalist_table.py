@@ -15,15 +15,13 @@ and a summary against the generalist's targets. None of the maps was trained on
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import os
 from pathlib import Path
 from statistics import mean
 
 from uavswarm.errors import UavswarmError, exit_on_user_error
 from uavswarm.planners.baselines import DEFAULT_OUT as DEFAULT_BASELINES
-from uavswarm.planners.baselines import read_baselines
+from uavswarm.planners.baselines import read_baselines, read_rows, write_rows
 from uavswarm.planners.core import make_plan
 from uavswarm.planners.policy import SHIPPED_CHECKPOINT
 from uavswarm.task.suite import SPLITS, Case, cases
@@ -64,30 +62,12 @@ def policy_row(item: Case, planner: str, checkpoint: str, search_seconds: float,
     }
 
 
-def _read(path: Path) -> list[dict[str, str]]:
-    with path.open(newline="") as file:
-        reader = csv.DictReader(file)
-        if tuple(reader.fieldnames or ()) != POLICY_COLUMNS:
-            raise UavswarmError(f"{path}: not a policy results file (its columns are not {','.join(POLICY_COLUMNS)})")
-        return list(reader)
-
-
-def _write(path: Path, columns: tuple[str, ...], rows: list[dict]) -> None:
-    text = io.StringIO()
-    writer = csv.DictWriter(text, columns, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text.getvalue())
-    os.replace(tmp, path)
-
-
 def run_policy(items: list[Case], out: Path, checkpoint: str, search_seconds: float, rollouts: int) -> list[dict]:
     """Fly the missing (case, policy planner) rows of ``items`` into ``out``; all rows, typed."""
     if not search_seconds > 0:
         raise UavswarmError(f"--search-seconds must be positive, got {search_seconds:g}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    rows = _read(out) if out.exists() else []
+    rows = read_rows(out, POLICY_COLUMNS, "policy results") if out.exists() else []
     done = {(r["case"], r["planner"]) for r in rows}
     for item in items:
         for planner in ("policy", "policy+search"):
@@ -95,7 +75,7 @@ def run_policy(items: list[Case], out: Path, checkpoint: str, search_seconds: fl
                 continue
             row = policy_row(item, planner, checkpoint, search_seconds, rollouts)
             rows.append(row)
-            _write(out, POLICY_COLUMNS, rows)
+            write_rows(out, rows, POLICY_COLUMNS)
             print(
                 f"[policy] {item.name} {planner}: {row['total_actions']} actions, {row['fallback_moves']} fallback, "
                 f"{row['flights']} flight(s), {row['seconds']} s",
@@ -239,7 +219,7 @@ def main(argv: list[str] | None = None) -> None:
         rows = case_rows(items, baselines, policy)
     except UavswarmError as error:
         exit_on_user_error(error)
-    _write(args.out_dir / "table.csv", tuple(rows[0]), rows)
+    write_rows(args.out_dir / "table.csv", rows, tuple(rows[0]))
     shown = os.path.relpath(args.checkpoint) if Path(args.checkpoint).is_absolute() else args.checkpoint
     (args.out_dir / "table.md").write_text(markdown(rows, shown, args.search_seconds, args.rollouts))
     print("\n".join(summary_lines(rows)))
