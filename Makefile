@@ -9,11 +9,13 @@ export PYTHONWARNINGS := ignore::DeprecationWarning
 
 PAPER_DIR ?= outputs/paper
 QUICK_DIR ?= outputs/paper-quick
+BUDGET_DIR ?= outputs/budget
+ABLATION_DIR ?= outputs/ablation
 DQN_DIR   ?= outputs/dqn
 GEN_DIR   ?= outputs/generalist/shipped
 LAUNCHER  ?= hydra/launcher=joblib
 
-.PHONY: install test test-slow train plan plan-paper paper paper-quick dqn-table generalist generalist-table report tb bench lint format clean
+.PHONY: install test test-slow train plan plan-paper paper paper-quick budget ablation dqn-table generalist generalist-table report tb bench lint format clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -47,6 +49,14 @@ paper: $(STAMP)  ## the paper's grid: 50 jobs x 5 seeds through joblib (one job 
 paper-quick: $(STAMP)  ## the same grid on a small budget (about 5 min on 2 cores), then the report
 	$(PY) -m uavswarm.train -m +sweep=paper_quick $(LAUNCHER) hydra.sweep.dir=$(QUICK_DIR) $(ARGS)
 	$(PY) -m uavswarm.report $(QUICK_DIR)
+
+budget: $(STAMP)  ## the flight-budget experiment: 5x5 and 6x6 at 100, 200, 400 cycles (60 jobs), beside the paper sweep's 1000
+	$(PY) -m uavswarm.train -m +sweep=budget $(LAUNCHER) hydra.sweep.dir=$(BUDGET_DIR) $(ARGS)
+	$(PY) -m uavswarm.budget $(BUDGET_DIR) $(PAPER_DIR)
+
+ablation: $(STAMP)  ## the nine fidelity switches undone one at a time and all together, 5x5 and 6x6, 2 global UAVs (20 jobs)
+	$(PY) -m uavswarm.train -m +sweep=ablation $(LAUNCHER) hydra.sweep.dir=$(ABLATION_DIR) $(ARGS)
+	$(PY) -m uavswarm.ablation $(ABLATION_DIR) $(PAPER_DIR)
 
 dqn-table: $(STAMP)  ## the DQN on the 15 paper cases, both modes (25 jobs), the optima, then the comparison table
 	test -d $(DQN_DIR)/planners || $(PY) -m uavswarm.plan -m planner=optimal map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 \

@@ -1,0 +1,41 @@
+"""Entry point: ``python -m uavswarm.budget BUDGET_DIR [OTHER_DIR ...] [--paper-table PATH]``.
+
+The flight-budget experiment beside the paper's Table: per budget (``max_cycles``), reading of the
+result and cell, the reproduction's mean ± std and its agreement with the paper's. The runs of
+``BUDGET_DIR`` (``make budget``) and, for the same configurations, those of each ``OTHER_DIR``
+(the paper sweep, for 1000 cycles); writes ``budget.csv``, ``budget_agreement.csv`` and
+``budget.md`` into ``BUDGET_DIR``. The work is done by :func:`uavswarm.analysis.budget.write_budget_report`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from uavswarm.analysis.budget import write_budget_report
+from uavswarm.errors import UavswarmError, exit_on_user_error
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m uavswarm.budget", description=__doc__.splitlines()[2])
+    parser.add_argument("directory", help="the budget experiment's sweep directory (e.g. outputs/budget)")
+    parser.add_argument("others", nargs="*", help="more sweeps of the same configurations (e.g. outputs/paper)")
+    parser.add_argument(
+        "--paper-table", default=None, help="the paper's published Table (default: docs/paper_table.csv)"
+    )
+    args = parser.parse_args(argv)
+    try:
+        try:
+            report = write_budget_report(args.directory, args.others, args.paper_table)
+        except PermissionError as error:
+            raise UavswarmError(f"cannot write the budget report: {error}") from None
+    except UavswarmError as error:
+        exit_on_user_error(error)
+    print(f"{report.cells} cell(s) at max_cycles {', '.join(map(str, report.budgets))}")
+    for path in report.files:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
