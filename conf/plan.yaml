@@ -2,7 +2,7 @@
 # Every key is documented once, here or in its config group's file.
 defaults:
   - map: 5x5          # conf/map/: 5x5 6x6 7x7 8x8 9x9 (the paper's), or file (map.path=FILE)
-  - planner: optimal  # conf/planner/: optimal (exact), greedy, partition, boustrophedon
+  - planner: optimal  # conf/planner/: optimal (exact), greedy, partition, boustrophedon, stc, darp, improve, policy
   - _self_
 
 uavs: 1               # number of UAVs, a positive integer, at most the map's free cells

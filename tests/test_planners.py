@@ -18,7 +18,7 @@ from uavswarm.task.replay import replay
 
 HAS_ORTOOLS = importlib.util.find_spec("ortools") is not None
 needs_ortools = pytest.mark.skipif(not HAS_ORTOOLS, reason="OR-Tools not installed (pip install 'uavswarm[exact]')")
-HEURISTICS = ("greedy", "partition", "boustrophedon")
+HEURISTICS = ("greedy", "partition", "boustrophedon", "stc", "darp")
 CASES = [(name, n) for name in PAPER_MAPS for n in (1, 2, 3)]
 MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
 
@@ -233,6 +233,49 @@ def test_lower_bounds_are_tight_where_a_counting_argument_decides():
     assert Bounds(Grid(make_map("strip", ["..."], 1, [[0, 1]]))).lower_bound("total_actions") == 3
 
 
+def release_only_bound(layout, objective):
+    """The first total (or makespan) at which, for every u up to the fewest moves of a UAV, the
+    cells within u moves of a start plus the moves after the u-th reach the cells to enter;
+    distances by an independent breadth-first search."""
+    free = free_cells(layout)
+    starts = {tuple(s) for s in layout.starts}
+    earliest = {}
+    queue = deque((s, 0) for s in starts)
+    while queue:
+        (r, c), d = queue.popleft()
+        if (r, c) in earliest:
+            continue
+        earliest[(r, c)] = d
+        for dr, dc in MOVES:
+            if (r + dr, c + dc) in free:
+                queue.append(((r + dr, c + dc), d + 1))
+    entries = [d for cell, d in earliest.items() if cell not in starts]
+    n = len(layout.starts)
+    z = 1
+    while True:
+        moves = [-(-(z - i) // n) for i in range(n)] if objective == "total_actions" else [z] * n
+        if all(sum(d <= u for d in entries) + sum(moves) - n * u >= len(entries) for u in range(min(moves) + 1)):
+            return z
+        z += 1
+
+
+@pytest.mark.parametrize("objective", ["total_actions", "makespan"])
+@pytest.mark.parametrize(("name", "n"), [("6x6", 3), ("7x7", 3), ("9x9", 3)])
+def test_the_release_bound_joins_the_others_and_stays_below_the_optimum(monkeypatch, objective, name, n):
+    layout = load_map(name, n)
+    bound = Bounds(Grid(layout)).lower_bound(objective)
+    with monkeypatch.context() as patched:
+        patched.setattr(Bounds, "_released", lambda self, moves: True)
+        without = Bounds(Grid(layout)).lower_bound(objective)
+    # every condition only gets easier with more moves, so together they ask for the largest
+    assert bound == max(without, release_only_bound(layout, objective))
+    # three UAVs from one corner queue up through its two neighbours: the bound rises on 6x6
+    if (name, objective) == ("6x6", "total_actions"):
+        assert (without, bound) == (28, 32)
+    if HAS_ORTOOLS:
+        assert bound <= paper_plan(name, n, "optimal", objective).value
+
+
 @needs_ortools
 def test_time_limit_returns_the_best_plan_found_with_its_proven_bound():
     layout = make_map("field", big_map(14, seed=3, density=0.15), 2)
@@ -375,8 +418,8 @@ def test_improve_never_loses_to_its_starting_plans_and_is_deterministic(name, n)
     plan = make_plan(layout, "improve", time_limit=20)
     again = make_plan(layout, "improve", time_limit=20)
     assert plan.actions == again.actions and plan.covered
-    starts = [make_plan(layout, p).total_actions for p in ("greedy", "boustrophedon", "partition")]
+    starts = [make_plan(layout, p).total_actions for p in ("greedy", "boustrophedon", "stc", "partition")]
     assert plan.total_actions <= min(starts)  # the improved routes, or the best starting plan
-    assert plan.details["kept"] in ("improve", "greedy", "boustrophedon", "partition")
+    assert plan.details["kept"] in ("improve", "greedy", "boustrophedon", "stc", "partition")
     assert plan.details["longest_route"] <= plan.details["longest_route_before"]
     assert_replays(plan)

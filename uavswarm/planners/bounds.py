@@ -9,7 +9,11 @@ conditions of complete coverage:
 * colours: the grid is a chessboard and every move changes colour, so a walk of ``l`` moves
   enters at most ``ceil(l/2)`` cells of the other colour than its start and ``floor(l/2)`` of
   its own;
-* distance: every cell must be within the moves of some UAV that starts far enough from it.
+* distance: every cell must be within the moves of some UAV that starts far enough from it;
+* release: in its first ``u`` moves a UAV stays within ``u`` moves of its start, so for every
+  ``u`` up to the fewest moves of a UAV, the cells within ``u`` of some start plus the moves
+  after the ``u``-th must reach the cells to enter (UAVs that share a launch cell queue up
+  through its few neighbours before they can all cover a new cell per move).
 
 With lock-step cycles the paper's total of ``z`` actions gives UAV ``i`` exactly
 ``ceil((z - i) / n)`` actions, so its bound is the first ``z`` whose action counts pass.
@@ -50,6 +54,10 @@ class Bounds:
                 d = np.asarray(grid.distances(s), dtype=np.int64)[others]
                 reach[uav] = np.where(d == UNREACHABLE, _NEVER, d)
         self.reach = reach
+        # within[u]: the cells to enter that some UAV's start has within u moves
+        earliest = reach.min(axis=0) if reach.size else np.zeros(0, dtype=np.int64)
+        earliest = earliest[earliest != _NEVER]
+        self.within = np.cumsum(np.bincount(earliest, minlength=1)) if earliest.size else np.zeros(1, dtype=np.int64)
 
     def extra_moves(self, ends: int) -> int:
         """Corridor moves that no walk end can spare, with ``ends`` walks ending somewhere."""
@@ -66,7 +74,17 @@ class Bounds:
             )
             if room < self.need[colour]:
                 return False
+        if not self._released(moves):
+            return False
         return bool((self.reach <= np.array(moves, dtype=np.int64)[:, None]).any(axis=0).all())
+
+    def _released(self, moves: Sequence[int]) -> bool:
+        active = [m for m, mobile in zip(moves, self.mobile) if mobile]
+        if not active or not self.entries:
+            return True
+        u = np.arange(min(active) + 1)
+        within = self.within[np.minimum(u, len(self.within) - 1)]
+        return bool((within + sum(active) - len(active) * u >= self.entries).all())
 
     def lower_bound(self, objective: str) -> int:
         """The bound on ``objective``: ``total_actions``, ``makespan`` or ``sum_of_lengths``."""

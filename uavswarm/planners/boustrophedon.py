@@ -33,7 +33,7 @@ def boustrophedon(grid: Grid, deadline: Deadline | None = None) -> list[Walk]:
     candidates = []
     for by_rows in (True, False):
         try:
-            candidates.append(_sweep(grid, sweep_order(grid, by_rows), deadline))
+            candidates.append(sweep(grid, sweep_order(grid, by_rows), deadline))
         except OutOfTimeError:
             if not candidates:
                 raise
@@ -53,10 +53,18 @@ def sweep_order(grid: Grid, by_rows: bool = True) -> list[int]:
     return order
 
 
-def _sweep(grid: Grid, order: list[int], deadline: Deadline | None = None) -> list[Walk]:
+def sweep(grid: Grid, order: list[int], deadline: Deadline | None = None, by_position: bool = False) -> list[Walk]:
+    """``order`` split into one stretch per UAV of each component (:func:`split`); each UAV flies
+    to its stretch and along it by shortest paths, skipping cells it has flown over.
+
+    The UAVs take the stretches in their index order, or with ``by_position`` in the order in
+    which ``order`` passes their starts (a UAV then takes a stretch that begins near it).
+    """
+    position = {cell: k for k, cell in enumerate(order)} if by_position else {}
     walks = [[s] for s in grid.starts]
     for component in sorted(set(grid.component[s] for s in grid.starts)):
         uavs = [i for i, s in enumerate(grid.starts) if grid.component[s] == component]
+        uavs.sort(key=lambda i: (position.get(grid.starts[i], 0), i))
         cells = [cell for cell in order if grid.component[cell] == component]
         for i, (a, b) in zip(uavs, split(grid, cells, [grid.starts[i] for i in uavs], deadline)):
             flown = {grid.starts[i]}

@@ -26,6 +26,7 @@ from uavswarm.planners.greedy import greedy
 from uavswarm.planners.grid import Deadline, Grid, OutOfTimeError
 from uavswarm.planners.optimal import optimal
 from uavswarm.planners.partition import partition
+from uavswarm.planners.stc import darp_stc, stc
 from uavswarm.task.maps import Map
 
 # The largest map any planner takes, in cells (rows x columns): 1000x1000.
@@ -117,6 +118,11 @@ PLANNERS: dict[str, _Planner] = {
     "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None, {}), {}),
     "policy": _Planner(_policy, {"checkpoint": "path", "rollouts": "count", "seed": "count"}),
     "improve": _Planner(_improve, {}),
+    "stc": _Planner(lambda grid, objective, deadline, o: (stc(grid, deadline), None, {}), {}),
+    "darp": _Planner(
+        lambda grid, objective, deadline, o: (darp_stc(grid, deadline=deadline, **o), None, {}),
+        {"iterations": "positive"},
+    ),
 }
 # The classical planners the baselines and benchmarks compare: every planner but the learned one
 # (it needs a checkpoint) and the improvement search (it runs its whole time limit).
@@ -163,8 +169,10 @@ def make_plan(
 
     Args:
         layout: a validated map (``uavswarm.task.maps``).
-        planner: ``optimal``, ``greedy``, ``partition``, ``boustrophedon`` or ``policy`` (the
-            generalist policy, :mod:`uavswarm.planners.policy`).
+        planner: ``optimal``, ``greedy``, ``partition``, ``boustrophedon``, ``stc`` (spanning-tree
+            coverage split among the UAVs), ``darp`` (DARP+STC), ``improve`` (route local search,
+            :mod:`uavswarm.planners.improve`) or ``policy`` (the generalist policy,
+            :mod:`uavswarm.planners.policy`).
         objective: what ``optimal`` minimises and ``bound`` refers to: ``total_actions`` (the
             paper's metric), ``makespan`` (cycles) or ``sum_of_lengths`` (UAVs may stop early).
         time_limit: seconds for the whole run, every stage of every planner. ``optimal`` returns
@@ -174,7 +182,7 @@ def make_plan(
             or the sweep by rows) raises. Building the cell graph, the lower bound and flying the
             plan are not interrupted (linear in the cells).
         options: the planner's own: ``workers`` (optimal: CP-SAT threads, default 1),
-            ``iterations`` (partition: balancing rounds, default 200), ``checkpoint``, ``rollouts``
+            ``iterations`` (partition, darp: balancing rounds, default 200), ``checkpoint``, ``rollouts``
             and ``seed`` (policy: the weights, default the shipped ones; sampled flights of the
             search, default 0; their random stream).
 

@@ -11,8 +11,10 @@ shorter, and so on). The search
 stops at the time limit or when no such move is left (a local optimum). Deterministic: no
 random draw, ties by cell index.
 
-Starting plans: greedy and boustrophedon, then partition with at most a third of the time left;
-the one with the shortest longest route is improved. Distances are breadth-first searches from
+Starting plans: greedy, boustrophedon and spanning-tree coverage (:mod:`uavswarm.planners.stc`),
+then partition with at most a third of the time left. Each is improved to its local optimum in
+turn, the one with the shortest longest route first, while time is left; the best plan flown,
+improved or not, is kept. Distances are breadth-first searches from
 the cells tried (the grid keeps the last few tables) and searches that stop at their target for
 the legs, so a round costs a few searches of the map.
 """
@@ -27,6 +29,7 @@ from uavswarm.planners.flight import Walk, fly, objective_value
 from uavswarm.planners.greedy import greedy
 from uavswarm.planners.grid import UNREACHABLE, Deadline, Grid, OutOfTimeError
 from uavswarm.planners.partition import partition
+from uavswarm.planners.stc import stc
 
 # the length of a leg between cells of different components: no move ever creates one
 FAR = 10**9
@@ -149,23 +152,31 @@ def improve(grid: Grid, deadline: Deadline, objective: str = "total_actions") ->
     if not deadline.passed():
         starts["boustrophedon"] = boustrophedon(grid, deadline)
     if not deadline.passed():
+        with contextlib.suppress(OutOfTimeError):
+            starts["stc"] = stc(grid, deadline)
+    if not deadline.passed():
         with contextlib.suppress(OutOfTimeError):  # no partition in time: the other two
             starts["partition"] = partition(grid, deadline=Deadline(deadline.left() / 3))
     searches = {name: RouteSearch(grid, routes_of(grid, walks)) for name, walks in starts.items()}
-    name = min(searches, key=lambda n: searches[n].key(searches[n].lengths))
-    search = searches[name]
-    first = max(search.lengths)
-    rounds = 0
-    while not deadline.passed() and search.round(deadline):
-        rounds += 1
-    improved = walks_of(grid, search.routes)
-    flown = {"improve": improved, **starts}
-    kept = min(flown, key=lambda n: (objective_value(fly(grid, flown[n]), objective), n != "improve"))
+    # the most promising start first (shortest longest route); then the others while time is left
+    ranked = sorted(searches, key=lambda n: searches[n].key(searches[n].lengths))
+    before = {name: max(searches[name].lengths) for name in ranked}
+    rounds = dict.fromkeys(ranked, 0)
+    for name in ranked:
+        while not deadline.passed() and searches[name].round(deadline):
+            rounds[name] += 1
+        if deadline.passed():
+            break
+    flown = {f"improve:{name}": walks_of(grid, searches[name].routes) for name in ranked if rounds[name]}
+    flown.update(starts)
+    kept = min(flown, key=lambda n: (objective_value(fly(grid, flown[n]), objective), not n.startswith("improve"), n))
+    start = kept.removeprefix("improve:")
     details = {
-        "start": name,
-        "rounds": rounds,
-        "longest_route_before": first,
-        "longest_route": max(search.lengths),
-        "kept": kept,
+        "start": start,
+        "rounds": rounds.get(start, 0),
+        "longest_route_before": before[start],
+        "longest_route": max(searches[start].lengths) if kept.startswith("improve") else before[start],
+        "kept": "improve" if kept.startswith("improve") else kept,
+        "improved": [name for name in ranked if rounds[name]],
     }
     return flown[kept], details

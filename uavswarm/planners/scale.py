@@ -27,7 +27,7 @@ from uavswarm.planners.grid import Grid
 from uavswarm.task.generator import MapSpec, generate_map
 
 SIZES = ((16, 3), (32, 8), (64, 16), (128, 32), (256, 100))
-PLANNERS = (*CLASSICAL, "improve")
+PLANNERS = (*CLASSICAL, "stc", "darp", "improve")
 COLUMNS = (
     *("size", "uavs", "free_cells", "planner", "total_actions", "bound_total", "gap_total"),
     *("cycles", "bound_makespan", "gap_makespan", "seconds", "peak_mib", "error"),
