@@ -1,10 +1,13 @@
 """Spanning-tree coverage: the cycles around the trees, the order, the swarm split and DARP+STC."""
 
+import importlib.util
 from itertools import combinations_with_replacement, pairwise, product
 
 import pytest
 
 from uavswarm.planners import make_plan
+from uavswarm.planners.bounds import Bounds
+from uavswarm.planners.flight import fly
 from uavswarm.planners.grid import Grid
 from uavswarm.planners.stc import OFFSETS, full_blocks, split_either_end, stc_order, tree_cycles
 from uavswarm.task.generator import MapSpec, generate_map
@@ -107,3 +110,18 @@ def test_the_either_end_split_is_the_least_largest_cost_of_every_split(n):
         for dirs in product((False, True), repeat=n)
     )
     assert split_cost(grid, order, starts, stretches) == brute
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ortools") is None, reason="OR-Tools not installed")
+def test_the_routing_formulation_visits_every_cell_once_from_each_start():
+    from uavswarm.planners.routing import distance_matrix, routing_walks
+
+    layout = make_map("m", ROOMS, 2, [[0, 0], [7, 9]])
+    grid = Grid(layout)
+    d = distance_matrix(grid)
+    assert [d[grid.starts[0], v] for v in range(len(grid))] == grid.distances(grid.starts[0])
+    walks = routing_walks(grid, 2.0)
+    assert [w[0] for w in walks] == grid.starts
+    assert all(adjacent(grid, a, b) for w in walks for a, b in pairwise(w))
+    flight = fly(grid, walks)
+    assert flight.covered and flight.total_actions >= Bounds(grid).lower_bound("total_actions")

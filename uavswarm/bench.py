@@ -1,4 +1,4 @@
-"""Speed figures: ``python -m uavswarm.bench [env|train|planners|scale|policy] [--threads N]`` (``make bench``).
+"""Speed figures: ``python -m uavswarm.bench [env|train|planners|scale|routing|policy] [--threads N]`` (``make bench``).
 
 Each benchmark prints its configuration and its figures. Timings are wall-clock medians of
 repeated blocks after a warm-up, so that one slow block (the other core busy) does not dominate.
@@ -159,10 +159,12 @@ def bench_policy(args: argparse.Namespace) -> None:
 
 def _register_planners() -> None:
     from uavswarm.planners.bench import bench_planners
+    from uavswarm.planners.routing import bench_routing
     from uavswarm.planners.scale import bench_scale
 
     benchmark("planners")(bench_planners)
     benchmark("scale")(bench_scale)
+    benchmark("routing")(bench_routing)
 
 
 _register_planners()
@@ -172,7 +174,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", choices=[*BENCHMARKS, []], help="benchmarks to run (default: all)")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1)")
-    parser.add_argument("--time-limit", type=float, default=None, help="planners, scale: seconds per plan")
+    parser.add_argument("--time-limit", type=float, default=None, help="planners, scale, routing: seconds per plan")
     parser.add_argument("--out", type=Path, default=None, help="scale: where scale.csv and scale.png go")
     args = parser.parse_args(argv)
     if args.threads < 1:
@@ -180,8 +182,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.time_limit is not None and not args.time_limit > 0:
         exit_on_user_error(UavswarmError(f"--time-limit must be a positive number of seconds, got {args.time_limit}"))
     torch.set_num_threads(args.threads)
-    # the scale benchmark takes minutes: it runs only when named
-    for name in args.names or [name for name in BENCHMARKS if name != "scale"]:
+    # the scale and routing benchmarks take minutes: they run only when named
+    for name in args.names or [name for name in BENCHMARKS if name not in ("scale", "routing")]:
         BENCHMARKS[name](args)
 
 
