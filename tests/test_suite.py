@@ -116,7 +116,11 @@ def test_the_rows_match_make_plan_and_a_rerun_keeps_them(tmp_path, capsys):
             layout.height, layout.width, layout.free_cells, len(layout.starts)
         )  # fmt: skip
         assert isinstance(row["seconds"], float) and row["error"] == ""
-    assert len(capsys.readouterr().out.splitlines()) == 8
+    printed = capsys.readouterr().out.splitlines()
+    assert len([line for line in printed if "mean ratio" not in line]) == 8
+    # the summary: per split and planner, the mean ratio to the proven optimum (else the best bound)
+    summary = [line for line in printed if "mean ratio" in line]
+    assert len(summary) == 2 * 4 and any("optimal" in line and " 1.000 " in line for line in summary)
 
     # a rerun keeps every row (even an edited one) and computes only what is missing
     with out.open(newline="") as file:
@@ -128,7 +132,7 @@ def test_the_rows_match_make_plan_and_a_rerun_keeps_them(tmp_path, capsys):
         writer.writeheader()
         writer.writerows(kept)
     run(tmp_path)
-    printed = capsys.readouterr().out.splitlines()
+    printed = [line for line in capsys.readouterr().out.splitlines() if "mean ratio" not in line]
     assert len(printed) == 1 and printed[0].startswith(f"[baselines] {dropped['case']} {dropped['planner']}: ")
     again = baselines.read_baselines(out)
     assert again[(kept[0]["case"], kept[0]["planner"])]["total_actions"] == 999
@@ -136,8 +140,25 @@ def test_the_rows_match_make_plan_and_a_rerun_keeps_them(tmp_path, capsys):
     assert len(again) == 8 and not list(tmp_path.glob("*.tmp"))
 
 
+def test_more_planners_add_their_rows_and_their_ratios(tmp_path, capsys):
+    out = run(tmp_path, "--planners", "greedy")
+    run(tmp_path, "--planners", "stc,improve")
+    rows = baselines.read_baselines(out)
+    assert {p for _, p in rows} == {"greedy", "stc", "improve"}
+    items = [case(name) for name in TINY]
+    for line in baselines.ratio_lines(baselines.read_rows(out), items):
+        split, planner, ratio = line.split()[1], line.split()[2], float(line.split()[-4])
+        values = [rows[(c.name, planner)] for c in items if c.split == split]
+        expected = []
+        for r in values:
+            mine = [rows[(r["case"], p)] for p in ("greedy", "stc", "improve")]
+            proven = [m["total_actions"] for m in mine if m["optimal"]]
+            expected.append(r["total_actions"] / (min(proven) if proven else max(m["bound"] for m in mine)))
+        assert ratio == pytest.approx(sum(expected) / len(expected), abs=5e-4)
+
+
 def test_bad_input_is_one_line_and_status_2(tmp_path, capsys):
-    for args in (["--only", "nope"], ["--time-limit", "0"], ["--split", "train"]):
+    for args in (["--only", "nope"], ["--time-limit", "0"], ["--split", "train"], ["--planners", "policy"]):
         with pytest.raises(SystemExit) as stopped:
             baselines.main([*args, "--out", str(tmp_path / "b.csv")])
         assert stopped.value.code == 2

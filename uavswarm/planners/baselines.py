@@ -1,9 +1,11 @@
 """The planners' figures on every case of the benchmark suite (:mod:`uavswarm.task.suite`).
 
 ``python -m uavswarm.planners.baselines [--split test,validation,paper] [--time-limit 60]
-[--out docs/generalist/baselines.csv] [--only NAME ...]`` runs ``optimal`` (one CP-SAT worker),
-``greedy``, ``partition`` and ``boustrophedon`` on each case with the same time limit and writes
-one CSV row per (case, planner). The file is rewritten atomically after each case, so a kill
+[--out docs/generalist/baselines.csv] [--only NAME ...] [--planners P,...]`` runs ``optimal`` (one
+CP-SAT worker), ``greedy``, ``partition`` and ``boustrophedon`` (or the ``--planners`` named) on
+each case with the same time limit and writes one CSV row per (case, planner), then prints per
+split and planner the mean ratio to the reference (the proven optimum, else the best proven bound
+of any row of the case). The file is rewritten atomically after each case, so a kill
 loses at most that case; run again, it keeps its rows and computes only the missing pairs. A
 planner that refuses a case (its model-size guard, no plan in time) gets a row with empty
 figures and the reason in ``error``, so it is not retried.
@@ -19,7 +21,7 @@ import os
 from pathlib import Path
 
 from uavswarm.errors import UavswarmError, exit_on_user_error
-from uavswarm.planners.core import CLASSICAL, make_plan
+from uavswarm.planners.core import CLASSICAL, PLANNERS, make_plan
 from uavswarm.task.suite import SPLITS, Case, case, cases
 
 COLUMNS = (
@@ -78,15 +80,17 @@ def write_rows(path: Path, rows: list[dict], columns: tuple[str, ...] = COLUMNS)
     os.replace(tmp, path)  # a crash never leaves half a file
 
 
-def run_baselines(items: list[Case], out: Path, time_limit: float) -> list[dict[str, str]]:
-    """Compute the missing (case, planner) rows of ``items`` into ``out`` and return all its rows."""
+def run_baselines(
+    items: list[Case], out: Path, time_limit: float, planners: tuple[str, ...] = CLASSICAL
+) -> list[dict[str, str]]:
+    """Compute the missing (case, ``planners``) rows of ``items`` into ``out`` and return all its rows."""
     if not (math.isfinite(time_limit) and time_limit > 0):  # else every row would record the refusal
         raise UavswarmError(f"--time-limit must be a positive number of seconds, got {time_limit:g}")
     out.parent.mkdir(parents=True, exist_ok=True)
     rows = read_rows(out) if out.exists() else []
     done = {(row["case"], row["planner"]) for row in rows}
     for item in items:
-        missing = [p for p in CLASSICAL if (item.name, p) not in done]
+        missing = [p for p in planners if (item.name, p) not in done]
         for planner in missing:
             row = baseline_row(item, planner, time_limit)
             rows.append(row)
@@ -96,6 +100,27 @@ def run_baselines(items: list[Case], out: Path, time_limit: float) -> list[dict[
         if missing:
             write_rows(out, rows)
     return rows
+
+
+def ratio_lines(rows: list[dict[str, str]], items: list[Case]) -> list[str]:
+    """Per split and planner, the mean total actions over the reference of each case of ``items``:
+    its proven optimum, else the highest proven bound among its rows (every bound is a proof)."""
+    by_case: dict[str, list[dict[str, str]]] = {}
+    for row in rows:
+        by_case.setdefault(row["case"], []).append(row)
+    ratios: dict[tuple[str, str], list[float]] = {}
+    for item in items:
+        mine = [r for r in by_case.get(item.name, []) if r["total_actions"]]
+        if not mine:
+            continue
+        proven = [int(r["total_actions"]) for r in mine if r["optimal"] == "true"]
+        reference = min(proven) if proven else max(int(r["bound"]) for r in mine)
+        for r in mine:
+            ratios.setdefault((item.split, r["planner"]), []).append(int(r["total_actions"]) / reference)
+    return [
+        f"[baselines] {split:<10} {planner:<14} mean ratio to the reference {sum(v) / len(v):.3f} over {len(v)} case(s)"
+        for (split, planner), v in sorted(ratios.items())
+    ]
 
 
 def read_baselines(path: str | Path) -> dict[tuple[str, str], dict]:
@@ -119,6 +144,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, help="seconds per planner and case")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--only", nargs="+", metavar="NAME", help="just these cases (of the splits chosen)")
+    parser.add_argument("--planners", default=",".join(CLASSICAL), help="comma-separated planners to run")
     parser.error = lambda message: exit_on_user_error(UavswarmError(message))  # one line, status 2
     args = parser.parse_args(argv)
     try:
@@ -128,7 +154,17 @@ def main(argv: list[str] | None = None) -> None:
             items = [c for c in items if c.name in wanted]
         if not items:
             raise UavswarmError(f"no case of --split {args.split} is named in --only")
-        run_baselines(items, args.out, args.time_limit)
+        planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
+        unknown = [p for p in planners if p not in PLANNERS or p == "policy"]
+        if unknown or not planners:
+            known = ", ".join(p for p in PLANNERS if p != "policy")
+            raise UavswarmError(
+                f"--planners: unknown {', '.join(unknown) or 'none given'} (choose from {known}; "
+                "the policy has its own table)"
+            )
+        rows = run_baselines(items, args.out, args.time_limit, planners)
+        for line in ratio_lines(rows, items):
+            print(line)
     except UavswarmError as error:
         exit_on_user_error(error)
 
