@@ -170,7 +170,7 @@ def test_the_exact_planner_refuses_a_map_past_its_model_size_at_once(large):
     message = (
         r"planner 'optimal': map 'field200' \(38,268 free cells, 3 UAV\(s\)\) is too large for the exact search: "
         r"its smallest CP-SAT model for total_actions has [\d,]+ Booleans .* over the limit of 1,000,000 .*"
-        r"use planner=greedy, partition or boustrophedon$"
+        r"use planner=improve, stc, greedy, partition or boustrophedon$"
     )
     with pytest.raises(UavswarmError, match=message):
         make_plan(large, "optimal", time_limit=2)

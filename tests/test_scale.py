@@ -39,3 +39,17 @@ def test_the_child_process_prints_one_row():
     )
     row = json.loads(done.stdout)
     assert row["planner"] == "boustrophedon" and row["error"] == "" and row["peak_mib"] > 0
+
+
+def test_the_markdown_table_shows_each_row_and_a_refusal_in_one_cell():
+    from uavswarm.planners.scale import markdown_table
+
+    row = one_plan(16, 3, "stc", 10.0)
+    refused = {"size": "64x64", "uavs": 16, "free_cells": 3686, "planner": "optimal", "error": "map is too large for"}
+    lines = markdown_table([row, refused]).splitlines()
+    assert len(lines) == 4 and lines[0].startswith("| map | UAVs |")
+    gap = 100 * row["gap_total"]
+    assert lines[2].startswith(
+        f"| 16x16 | 3 | {row['free_cells']} | stc | {row['total_actions']} ({row['bound_total']}, {gap:.1f}%) |"
+    )
+    assert lines[3] == "| 64x64 | 16 | 3686 | optimal | refused: model too large for CP-SAT | | | |"

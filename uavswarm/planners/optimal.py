@@ -81,7 +81,8 @@ def optimal(grid: Grid, objective: str, deadline: Deadline, workers: int = 1) ->
             f"planner 'optimal': map {grid.layout.name!r} ({len(grid):,} free cells, {n} UAV(s)) is too large "
             f"for the exact search: its smallest CP-SAT model for {objective} has {smallest:,} Booleans (one per "
             f"cell a UAV can be on at each of its moves), over the limit of {MAX_MODEL_BOOLEANS:,} (an open map "
-            "of about 1,400 free cells; fewer for sum_of_lengths): use planner=greedy, partition or boustrophedon"
+            "of about 1,400 free cells; fewer for sum_of_lengths): "
+            "use planner=improve, stc, greedy, partition or boustrophedon"
         )
     best = _heuristic_plan(grid, objective, deadline)
     best_value = _value(grid, best, objective)

@@ -3,7 +3,7 @@
 Generated maps (:mod:`uavswarm.task.generator`: 10% obstacles, blocks, one start per UAV) from
 16x16 with 3 UAVs to 256x256 with 100 UAVs; every classical planner and ``improve`` on each, each plan in a
 fresh process (so that its peak memory is its own), with the time limit. Per size and planner it
-prints and writes (``scale.csv`` and ``scale.png`` in ``--out``, default ``docs/planners/``):
+prints and writes (``scale.csv``, ``scale.md`` and ``scale.png`` in ``--out``, default ``docs/planners/``):
 total actions, makespan (cycles), the proven lower bounds of both, the gaps to them
 (``value / bound - 1``: how far above the optimum the plan may be), seconds and peak memory.
 ``optimal`` runs only where its model fits (:data:`uavswarm.planners.optimal.MAX_MODEL_BOOLEANS`).
@@ -106,8 +106,28 @@ def bench_scale(args: argparse.Namespace) -> None:
         writer = csv.DictWriter(file, COLUMNS, lineterminator="\n")
         writer.writeheader()
         writer.writerows({k: row.get(k, "") for k in COLUMNS} for row in rows)
+    (out / "scale.md").write_text(markdown_table(rows))
     figure(rows, out / "scale.png")
-    print(f"[scale] table: {out / 'scale.csv'}, figure: {out / 'scale.png'}")
+    print(f"[scale] table: {out / 'scale.csv'} and {out / 'scale.md'}, figure: {out / 'scale.png'}")
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The rows as the README's Markdown table (a refusal in one short cell)."""
+    lines = [
+        "| map | UAVs | free cells | planner | total actions (bound, gap) | makespan (bound, gap) "
+        "| seconds | peak MiB |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        head = f"| {r['size']} | {r['uavs']} | {r.get('free_cells', '')} | {r['planner']} |"
+        if r.get("error"):
+            why = "refused: model too large for CP-SAT" if "too large" in str(r["error"]) else str(r["error"])
+            lines.append(f"{head} {why} | | | |")
+            continue
+        total = f"{r['total_actions']} ({r['bound_total']}, {100 * float(r['gap_total']):.1f}%)"
+        makespan = f"{r['cycles']} ({r['bound_makespan']}, {100 * float(r['gap_makespan']):.1f}%)"
+        lines.append(f"{head} {total} | {makespan} | {float(r['seconds']):.2f} | {float(r['peak_mib']):.1f} |")
+    return "\n".join(lines) + "\n"
 
 
 def figure(rows: list[dict], path: Path) -> None:
