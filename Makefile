@@ -15,7 +15,7 @@ DQN_DIR   ?= outputs/dqn
 GEN_DIR   ?= outputs/generalist/shipped
 LAUNCHER  ?= hydra/launcher=joblib
 
-.PHONY: install test test-slow train plan plan-paper paper paper-quick budget ablation dqn-table generalist generalist-table report tb bench lint format clean
+.PHONY: install test test-slow train plan plan-paper paper paper-quick budget ablation results dqn-table generalist generalist-table report tb bench lint format clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -57,6 +57,17 @@ budget: $(STAMP)  ## the flight-budget experiment: 5x5 and 6x6 at 100, 200, 400 
 ablation: $(STAMP)  ## the nine fidelity switches undone one at a time and all together, 5x5 and 6x6, 2 global UAVs (20 jobs)
 	$(PY) -m uavswarm.train -m +sweep=ablation $(LAUNCHER) hydra.sweep.dir=$(ABLATION_DIR) $(ARGS)
 	$(PY) -m uavswarm.ablation $(ABLATION_DIR) $(PAPER_DIR)
+
+results: $(STAMP)  ## the reports of make paper, budget and ablation, copied into docs/results/ (tables, statistics, figures)
+	$(PY) -m uavswarm.plan -m planner=optimal map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 hydra.sweep.dir=$(PAPER_DIR)/planners
+	$(PY) -m uavswarm.report $(PAPER_DIR)
+	$(PY) -m uavswarm.budget $(BUDGET_DIR) $(PAPER_DIR)
+	$(PY) -m uavswarm.ablation $(ABLATION_DIR) $(PAPER_DIR)
+	rm -rf docs/.results-new && mkdir -p docs/.results-new/paper docs/.results-new/budget docs/.results-new/ablation
+	cp -r $(PAPER_DIR)/table.csv $(PAPER_DIR)/stats.csv $(PAPER_DIR)/paper_comparison.csv $(PAPER_DIR)/claims.csv $(PAPER_DIR)/report.md $(PAPER_DIR)/figures docs/.results-new/paper/
+	cp $(BUDGET_DIR)/budget.csv $(BUDGET_DIR)/budget_agreement.csv $(BUDGET_DIR)/budget.md docs/.results-new/budget/
+	cp $(ABLATION_DIR)/ablation.csv $(ABLATION_DIR)/ablation.md docs/.results-new/ablation/
+	rm -rf docs/results && mv docs/.results-new docs/results
 
 dqn-table: $(STAMP)  ## the DQN on the 15 paper cases, both modes (25 jobs), the optima, then the comparison table
 	test -d $(DQN_DIR)/planners || $(PY) -m uavswarm.plan -m planner=optimal map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 \

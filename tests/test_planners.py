@@ -423,3 +423,14 @@ def test_improve_never_loses_to_its_starting_plans_and_is_deterministic(name, n)
     assert plan.details["kept"] in ("improve", "greedy", "boustrophedon", "stc", "partition")
     assert plan.details["longest_route"] <= plan.details["longest_route_before"]
     assert_replays(plan)
+
+
+@pytest.mark.parametrize("objective", ["makespan", "sum_of_lengths"])
+def test_improve_optimises_the_objective_it_is_asked_for(objective):
+    layout = load_map("9x9", 2)
+    plan = make_plan(layout, "improve", objective=objective, time_limit=20)
+    assert plan.objective == objective
+    starts = [make_plan(layout, p, objective=objective).value for p in ("greedy", "boustrophedon", "stc", "partition")]
+    assert plan.value <= min(starts)
+    assert plan.value == paper_plan("9x9", 2, "optimal", objective).value if HAS_ORTOOLS else True  # 31 and 62
+    assert_replays(plan)

@@ -14,9 +14,11 @@ random draw, ties by cell index.
 Starting plans: greedy, boustrophedon and spanning-tree coverage (:mod:`uavswarm.planners.stc`),
 then partition with at most a third of the time left. Each is improved to its local optimum in
 turn, the one with the shortest longest route first, while time is left; the best plan flown,
-improved or not, is kept. Distances are breadth-first searches from
-the cells tried (the grid keeps the last few tables) and searches that stop at their target for
-the legs, so a round costs a few searches of the map.
+improved or not, is kept. For ``sum_of_lengths`` (UAVs may stop after their last new cell) each
+search, at its local optimum, goes on moving cells out of any route while the sum of the route
+lengths falls, and the better of the two local optima by that objective is the start's result.
+Distances are breadth-first searches from the cells tried (the grid keeps the last few tables) and
+searches that stop at their target for the legs, so a round costs a few searches of the map.
 """
 
 from __future__ import annotations
@@ -69,11 +71,17 @@ def walks_of(grid: Grid, routes: list[list[int]]) -> list[Walk]:
     return walks
 
 
-class RouteSearch:
-    """The local search over ``routes`` (see the module docstring)."""
+def _value(grid: Grid, walks: list[Walk], objective: str) -> int:
+    return objective_value(fly(grid, walks), objective)
 
-    def __init__(self, grid: Grid, routes: list[list[int]]):
+
+class RouteSearch:
+    """The local search over ``routes`` (see the module docstring); with ``by_sum`` it shortens
+    the sum of the routes instead (the ``sum_of_lengths`` objective), taking cells from any route."""
+
+    def __init__(self, grid: Grid, routes: list[list[int]], by_sum: bool = False):
         self.grid = grid
+        self.by_sum = by_sum
         self.routes = [list(r) for r in routes]
         self.legs = [[self.d(a, b) for a, b in pairwise(r)] for r in self.routes]
         self.lengths = [sum(legs) for legs in self.legs]
@@ -84,12 +92,17 @@ class RouteSearch:
 
     def key(self, lengths: list[int]) -> tuple[int, ...]:
         # the lengths longest first, compared in order: shortening one of several longest routes
-        # counts, so ties at the top do not stop the search
-        return tuple(sorted(lengths, reverse=True))
+        # counts, so ties at the top do not stop the search (after their sum, for sum_of_lengths)
+        ordered = tuple(sorted(lengths, reverse=True))
+        return (sum(lengths), *ordered) if self.by_sum else ordered
 
     def round(self, deadline: Deadline | None = None) -> bool:
         """One improving move, if there is one; False at a local optimum (or the deadline)."""
-        longest = max(range(len(self.routes)), key=lambda i: (self.lengths[i], -i))
+        order = sorted(range(len(self.routes)), key=lambda i: (-self.lengths[i], i))
+        return any(self._round_from(i, deadline) for i in (order if self.by_sum else order[:1]))
+
+    def _round_from(self, longest: int, deadline: Deadline | None) -> bool:
+        """One improving move of a cell out of route ``longest``, if there is one."""
         route, legs = self.routes[longest], self.legs[longest]
         savings = []
         for k in range(1, len(route)):
@@ -162,14 +175,23 @@ def improve(grid: Grid, deadline: Deadline, objective: str = "total_actions") ->
     ranked = sorted(searches, key=lambda n: searches[n].key(searches[n].lengths))
     before = {name: max(searches[name].lengths) for name in ranked}
     rounds = dict.fromkeys(ranked, 0)
+    flown = {}
     for name in ranked:
-        while not deadline.passed() and searches[name].round(deadline):
-            rounds[name] += 1
+        search = searches[name]
+        # the longest route first; for sum_of_lengths the sum of the routes then, from there
+        for by_sum in (False, True) if objective == "sum_of_lengths" else (False,):
+            search.by_sum = by_sum
+            while not deadline.passed() and search.round(deadline):
+                rounds[name] += 1
+            if rounds[name]:
+                walks = walks_of(grid, search.routes)
+                previous = flown.get(f"improve:{name}")
+                if previous is None or _value(grid, walks, objective) <= _value(grid, previous, objective):
+                    flown[f"improve:{name}"] = walks
         if deadline.passed():
             break
-    flown = {f"improve:{name}": walks_of(grid, searches[name].routes) for name in ranked if rounds[name]}
     flown.update(starts)
-    kept = min(flown, key=lambda n: (objective_value(fly(grid, flown[n]), objective), not n.startswith("improve"), n))
+    kept = min(flown, key=lambda n: (_value(grid, flown[n], objective), not n.startswith("improve"), n))
     start = kept.removeprefix("improve:")
     details = {
         "start": start,
