@@ -102,6 +102,11 @@ def test_budgets_are_kept_apart_and_compared_with_the_paper(tmp_path):
     assert float(best[100]["welch_p"]) == pytest.approx(expected.p_value)
     assert float(best[100]["ratio"]) == pytest.approx(75 / paper.mean)
     assert best[100]["within_20"] == str(abs(75 / paper.mean - 1) <= 0.2)
+    # a cell only one budget holds is listed but left out of the agreement, which compares the
+    # budgets on the same cells
+    write_run(exp / "e", JobKey("5x5", 3, "local", "proposed"), [[60, 50]], max_cycles=100)
+    budget.write_budget_report(exp, [other])
+    assert len(read_csv(exp / "budget.csv")) == 4 * len(budget.READINGS)
     agree = read_csv(exp / "budget_agreement.csv")
     assert len(agree) == 3 * len(budget.READINGS)
     assert {a["cells"] for a in agree} == {"1"}

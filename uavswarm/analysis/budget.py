@@ -127,12 +127,20 @@ AGREEMENT_COLUMNS = ["max_cycles", "reading", "cells", "with_data", "within_20",
                      "median_ratio", "significant"]  # fmt: skip
 
 
+def _cell(record: dict) -> tuple:
+    return record["map"], record["uavs"], record["mode"], record["model"]
+
+
 def agreement_records(records: Sequence[dict]) -> list[dict]:
-    """Per budget and reading: over the cells with a mean, Spearman's rho against the paper's means,
-    the cells within 20%, the median ratio, and the cells whose Welch test is significant."""
+    """Per budget and reading, over the cells that every budget holds and that have a mean:
+    Spearman's rho against the paper's means, the cells within 20%, the median ratio, and the
+    cells whose Welch test is significant."""
+    budgets = {r["max_cycles"] for r in records}
+    # only the cells every budget holds, so that the budgets are compared on the same cells
+    common = set.intersection(*({_cell(r) for r in records if r["max_cycles"] == b} for b in budgets))
     out = []
     for budget, reading in dict.fromkeys((r["max_cycles"], r["reading"]) for r in records):
-        group = [r for r in records if (r["max_cycles"], r["reading"]) == (budget, reading)]
+        group = [r for r in records if (r["max_cycles"], r["reading"]) == (budget, reading) and _cell(r) in common]
         both = [r for r in group if r["mean"] != ""]
         rank = spearman([r["paper_mean"] for r in both], [r["mean"] for r in both])
         out.append(
@@ -159,8 +167,8 @@ def budget_markdown(records: Sequence[dict], agreement: Sequence[dict], sources:
     """``budget.md``: the best total actions per cell and budget beside the paper's, then the agreement
     of every budget and reading."""
     budgets = sorted({r["max_cycles"] for r in records})
-    best = {(r["max_cycles"], r["map"], r["uavs"], r["mode"], r["model"]): r for r in records if r["reading"] == "best"}
-    cells = list(dict.fromkeys((r["map"], r["uavs"], r["mode"], r["model"]) for r in records))
+    best = {(r["max_cycles"], *_cell(r)): r for r in records if r["reading"] == "best"}
+    cells = list(dict.fromkeys(_cell(r) for r in records))
     lines = [
         "# The flight budget and the reading of the result, beside the paper's Table",
         "",
@@ -173,7 +181,7 @@ def budget_markdown(records: Sequence[dict], agreement: Sequence[dict], sources:
     ]
     body = []
     for cell in cells:
-        first = next(r for r in records if (r["map"], r["uavs"], r["mode"], r["model"]) == cell)
+        first = next(r for r in records if _cell(r) == cell)
         row = [cell[0], str(cell[1]), "baseline" if cell[1] == 1 else cell[2], cell[3],
                plus_minus(first["paper_mean"], first["paper_std"])]  # fmt: skip
         for b in budgets:
@@ -191,7 +199,8 @@ def budget_markdown(records: Sequence[dict], agreement: Sequence[dict], sources:
         "",
         "## Agreement with the paper, per budget and reading",
         "",
-        f"Over the cells with a mean: Spearman's rank correlation with the paper's means, the cells within "
+        f"Over the cells that every budget holds, those with a mean: Spearman's rank correlation with the "
+        f"paper's means, the cells within "
         f"{AGREE:.0%} of the paper's mean, the median ratio reproduction / paper, and the cells whose Welch "
         f"test (from summary statistics, alpha {ALPHA}) says they differ from the paper.",
         "",
@@ -255,5 +264,5 @@ def write_budget_report(
         write_csv(staging / "budget_agreement.csv", AGREEMENT_COLUMNS, agreement)
         (staging / "budget.md").write_text(budget_markdown(records, agreement, sources))
     budgets = sorted({r["max_cycles"] for r in records})
-    cells = len({(r["map"], r["uavs"], r["mode"], r["model"]) for r in records})
+    cells = len({_cell(r) for r in records})
     return BudgetReport(directory, budgets, cells, [directory / name for name in OUTPUTS])
