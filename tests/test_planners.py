@@ -434,3 +434,16 @@ def test_improve_optimises_the_objective_it_is_asked_for(objective):
     assert plan.value <= min(starts)
     assert plan.value == paper_plan("9x9", 2, "optimal", objective).value if HAS_ORTOOLS else True  # 31 and 62
     assert_replays(plan)
+
+
+def test_the_iterated_local_search_is_seeded_and_beats_the_local_optimum():
+    layout = load_map("8x8", 3)  # optimum 64
+    alone = make_plan(layout, "improve", kicks=0)
+    kicked = make_plan(layout, "improve", kicks=300)
+    again = make_plan(layout, "improve", kicks=300)
+    other = make_plan(layout, "improve", kicks=300, seed=1)
+    assert alone.details["kicks"] == 0 and kicked.details["kicks"] == 300
+    assert kicked.actions == again.actions  # the same seed, every kick within the time limit
+    assert kicked.actions != other.actions  # another random stream, another plan
+    assert 64 <= kicked.total_actions < alone.total_actions and kicked.details["kicks_improving"] > 0
+    assert_replays(kicked)

@@ -102,7 +102,7 @@ def _policy(grid: Grid, objective: str, deadline: Deadline, options: dict) -> tu
 def _improve(grid: Grid, objective: str, deadline: Deadline, options: dict) -> tuple[list[Walk], None, dict]:
     from uavswarm.planners.improve import improve
 
-    walks, details = improve(grid, deadline, objective)
+    walks, details = improve(grid, deadline, objective, **options)
     return walks, None, details
 
 
@@ -117,7 +117,7 @@ PLANNERS: dict[str, _Planner] = {
     ),
     "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None, {}), {}),
     "policy": _Planner(_policy, {"checkpoint": "path", "rollouts": "count", "seed": "count"}),
-    "improve": _Planner(_improve, {}),
+    "improve": _Planner(_improve, {"kicks": "count", "seed": "count"}),
     "stc": _Planner(lambda grid, objective, deadline, o: (stc(grid, deadline), None, {}), {}),
     "darp": _Planner(
         lambda grid, objective, deadline, o: (darp_stc(grid, deadline=deadline, **o), None, {}),
@@ -184,7 +184,8 @@ def make_plan(
         options: the planner's own: ``workers`` (optimal: CP-SAT threads, default 1),
             ``iterations`` (partition, darp: balancing rounds, default 200), ``checkpoint``, ``rollouts``
             and ``seed`` (policy: the weights, default the shipped ones; sampled flights of the
-            search, default 0; their random stream).
+            search, default 0; their random stream); ``kicks`` and ``seed`` (improve: rounds of
+            its iterated local search, default 1000; their random stream, default 0).
 
     Raises:
         UavswarmError: unknown planner, objective or option, a bad value, a map that cannot be

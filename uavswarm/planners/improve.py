@@ -1,15 +1,14 @@
-"""``planner=improve``: the best heuristic plan, then route local search until the time limit.
+"""``planner=improve``: route local search from the best heuristic plans, then iterated local search.
 
 A plan is read as one *route* per UAV: the cells it is the first to cover, in order, joined by
 shortest paths; every free cell belongs to exactly one route, so every plan covers the map. A
 route's length is the sum of its legs (shortest-path moves), and the longest route is what the
 lock-step figures follow (the makespan, and the total actions, about ``n`` times it). Each round
 takes the longest route and tries its cells, those whose removal shortens it most first: a cell
-moves to the position in another route where it lengthens that route least, when the route
-lengths, longest first, then compare lower (the longest shorter, or as long with the next one
-shorter, and so on). The search
-stops at the time limit or when no such move is left (a local optimum). Deterministic: no
-random draw, ties by cell index.
+moves to the position in another route where it lengthens that route least, when the route lengths,
+longest first, then compare lower (the longest shorter, or as long with the next one shorter, and
+so on). The search stops at the time limit or when no such move is left (a local optimum). The
+local search itself draws no random number: ties go by cell index.
 
 Starting plans: greedy, boustrophedon and spanning-tree coverage (:mod:`uavswarm.planners.stc`),
 then partition with at most a third of the time left. Each is improved to its local optimum in
@@ -17,13 +16,20 @@ turn, the one with the shortest longest route first, while time is left; the bes
 improved or not, is kept. For ``sum_of_lengths`` (UAVs may stop after their last new cell) each
 search, at its local optimum, goes on moving cells out of any route while the sum of the route
 lengths falls, and the better of the two local optima by that objective is the start's result.
-Distances are breadth-first searches from the cells tried (the grid keeps the last few tables) and
-searches that stop at their target for the legs, so a round costs a few searches of the map.
+Then, with the time left, an iterated local search from the best of them
+(:meth:`RouteSearch.kick`): up to ``kicks`` times, one to four random cells move to their cheapest
+place in another route whatever the cost, the local search runs again, and the result replaces the
+current routes when its key is no worse (so the search also walks along plateaus). The random
+stream is ``seed``'s; with the same seed the plan is the same whenever every kick finishes within
+the time limit (``details`` counts the kicks done). Distances are breadth-first searches from the
+cells tried (the grid keeps the last few tables) and searches that stop at their target for the
+legs, so a round costs a few searches of the map.
 """
 
 from __future__ import annotations
 
 import contextlib
+import random
 from itertools import pairwise
 
 from uavswarm.planners.boustrophedon import boustrophedon
@@ -117,16 +123,11 @@ class RouteSearch:
             cell = route[k]
             from_cell = self._from(cell)
             best = None
-            for j, other in enumerate(self.routes):
+            for j in range(len(self.routes)):
                 if j == longest:
                     continue
                 # only route j changes with the position: its cheapest one, then the whole key
-                other_legs = self.legs[j]
-                delta, pos = from_cell[other[-1]], len(other)
-                for p in range(1, len(other)):
-                    d = from_cell[other[p - 1]] + from_cell[other[p]] - other_legs[p - 1]
-                    if d < delta or (d == delta and p < pos):
-                        delta, pos = d, p
+                delta, pos = self._cheapest(from_cell, j)
                 lengths = list(self.lengths)
                 lengths[longest] -= saving
                 lengths[j] += delta
@@ -137,6 +138,44 @@ class RouteSearch:
                 self._move(longest, k, bridge, best[1], best[2])
                 return True
         return False
+
+    def _cheapest(self, from_cell: list[int], j: int) -> tuple[int, int]:
+        """The least lengthening of route ``j`` by a cell (distances ``from_cell``), and where."""
+        other, legs = self.routes[j], self.legs[j]
+        delta, pos = from_cell[other[-1]], len(other)
+        for p in range(1, len(other)):
+            d = from_cell[other[p - 1]] + from_cell[other[p]] - legs[p - 1]
+            if d < delta or (d == delta and p < pos):
+                delta, pos = d, p
+        return delta, pos
+
+    def copy(self) -> RouteSearch:
+        """An independent copy of the routes and their legs."""
+        twin = RouteSearch.__new__(RouteSearch)
+        twin.grid, twin.by_sum = self.grid, self.by_sum
+        twin.routes = [list(r) for r in self.routes]
+        twin.legs = [list(legs) for legs in self.legs]
+        twin.lengths = list(self.lengths)
+        return twin
+
+    def kick(self, rng: random.Random, moves: int) -> None:
+        """Move ``moves`` random cells, each to its cheapest position in another route, whatever
+        that does to the key: the perturbation of the iterated local search."""
+        for _ in range(moves):
+            i = rng.randrange(len(self.routes))
+            route = self.routes[i]
+            if len(route) < 2:
+                continue
+            k = rng.randrange(1, len(route))
+            from_cell = self._from(route[k])
+            options = [(*self._cheapest(from_cell, j), j) for j in range(len(self.routes)) if j != i]
+            if not options:
+                continue
+            delta, pos, j = min(options)
+            if delta >= FAR:  # no other route in its component
+                continue
+            bridge = self.d(route[k - 1], route[k + 1]) if k + 1 < len(route) else 0
+            self._move(i, k, bridge, j, pos)
 
     def _from(self, cell: int) -> list[int]:
         return [FAR if d == UNREACHABLE else d for d in self.grid.distances(cell)]
@@ -156,8 +195,10 @@ class RouteSearch:
         self.lengths[j] = sum(other_legs)
 
 
-def improve(grid: Grid, deadline: Deadline, objective: str = "total_actions") -> tuple[list[Walk], dict]:
-    """The improved walks, and the plan's details (starting planner, rounds, longest routes).
+def improve(
+    grid: Grid, deadline: Deadline, objective: str = "total_actions", kicks: int = 1000, seed: int = 0
+) -> tuple[list[Walk], dict]:
+    """The improved walks, and the plan's details (starting planner, rounds, longest routes, kicks).
 
     The improved routes are flown and compared, by ``objective``, with every starting plan as
     flown: the best of them is returned (``details["kept"]`` names it)."""
@@ -190,15 +231,34 @@ def improve(grid: Grid, deadline: Deadline, objective: str = "total_actions") ->
                     flown[f"improve:{name}"] = walks
         if deadline.passed():
             break
+    base = min(ranked, key=lambda n: (searches[n].key(searches[n].lengths), ranked.index(n)))
+    current, done, kept_kicks = searches[base], 0, 0
+    rng = random.Random(seed)
+    while done < kicks and grid.n_uavs > 1 and not deadline.passed():
+        trial = current.copy()
+        trial.kick(rng, rng.randint(1, 4))
+        while trial.round(deadline):
+            pass
+        if deadline.passed():
+            break  # a search cut short is not a local optimum: not counted, not kept
+        done += 1
+        if trial.key(trial.lengths) <= current.key(current.lengths):  # sideways moves too: plateaus
+            kept_kicks += trial.key(trial.lengths) < current.key(current.lengths)
+            current = trial
+    if kept_kicks:
+        flown[f"improve:{base}+kicks"] = walks_of(grid, current.routes)
     flown.update(starts)
     kept = min(flown, key=lambda n: (_value(grid, flown[n], objective), not n.startswith("improve"), n))
-    start = kept.removeprefix("improve:")
+    start = kept.removeprefix("improve:").removesuffix("+kicks")
+    final = current if kept.endswith("+kicks") else searches[start]
     details = {
         "start": start,
         "rounds": rounds.get(start, 0),
         "longest_route_before": before[start],
-        "longest_route": max(searches[start].lengths) if kept.startswith("improve") else before[start],
+        "longest_route": max(final.lengths) if kept.startswith("improve") else before[start],
         "kept": "improve" if kept.startswith("improve") else kept,
         "improved": [name for name in ranked if rounds[name]],
+        "kicks": done,
+        "kicks_improving": kept_kicks,
     }
     return flown[kept], details
