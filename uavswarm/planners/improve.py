@@ -10,13 +10,13 @@ longest first, then compare lower (the longest shorter, or as long with the next
 so on). The search stops at the time limit or when no such move is left (a local optimum). The
 local search itself draws no random number: ties go by cell index.
 
-Starting plans: greedy, boustrophedon and spanning-tree coverage (:mod:`uavswarm.planners.stc`),
-then partition with at most a third of the time left. Each is improved to its local optimum in
-turn, the one with the shortest longest route first, while time is left; the best plan flown,
-improved or not, is kept. For ``sum_of_lengths`` (UAVs may stop after their last new cell) each
-search, at its local optimum, goes on moving cells out of any route while the sum of the route
-lengths falls, and the better of the two local optima by that objective is the start's result.
-Then, with the time left, an iterated local search from the best of them
+Starting plans: spanning-tree coverage (:mod:`uavswarm.planners.stc`), boustrophedon and greedy,
+each while time is left, then partition with at most a third of the time left. Each is improved to
+its local optimum in turn, the one with the shortest longest route first, while time is left; the
+best plan flown, improved or not, is kept. For ``sum_of_lengths`` (UAVs may stop after their last
+new cell) each search, at its local optimum, goes on moving cells out of any route while the sum of
+the route lengths falls, and the better of the two local optima by that objective is the start's
+result. Then, with the time left, an iterated local search from the best of them
 (:meth:`RouteSearch.kick`): up to ``kicks`` times, one to four random cells move to their cheapest
 place in another route whatever the cost, the local search runs again, and the result replaces the
 current routes when its key is no worse (so the search also walks along plateaus). The random
@@ -202,12 +202,16 @@ def improve(
 
     The improved routes are flown and compared, by ``objective``, with every starting plan as
     flown: the best of them is returned (``details["kept"]`` names it)."""
-    starts = {"greedy": greedy(grid, deadline)}
-    if not deadline.passed():
-        starts["boustrophedon"] = boustrophedon(grid, deadline)
-    if not deadline.passed():
-        with contextlib.suppress(OutOfTimeError):
-            starts["stc"] = stc(grid, deadline)
+    # the strongest start at scale first: on 256x256 with 100 UAVs each takes 15-30 s
+    starts: dict[str, list[Walk]] = {}
+    for name, planner in (("stc", stc), ("boustrophedon", boustrophedon), ("greedy", greedy)):
+        if starts and deadline.passed():
+            break
+        try:
+            starts[name] = planner(grid, deadline)
+        except OutOfTimeError:
+            if name == "greedy" and not starts:
+                raise  # no plan at all within the time limit: one error line from make_plan
     if not deadline.passed():
         with contextlib.suppress(OutOfTimeError):  # no partition in time: the other two
             starts["partition"] = partition(grid, deadline=Deadline(deadline.left() / 3))
