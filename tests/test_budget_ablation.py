@@ -69,11 +69,12 @@ SEEDS = [[None, 90, 60, 75], [120, None, None, 80], [None, None, None, None]]
 # ---------------------------------------------------------------- readings
 @pytest.mark.parametrize(
     "reading, expected",
-    [("best", [60, 80]), ("median", [75, 100]), ("mean", [75, 100]), ("first", [90, 120]), ("last", [75, 80])],
-)
+    [("best", [60, 80]), ("median", [75, 100]), ("mean", [75, 100]), ("first", [90, 120]), ("last", [75, 80]),
+     ("cycles", [30, 40])],
+)  # fmt: skip
 def test_each_reading_turns_the_covering_episodes_into_one_figure(reading, expected):
-    values = [budget.seed_value([{"total_actions": t or 999, "covered": t is not None} for t in s], reading)
-              for s in SEEDS]  # fmt: skip
+    values = [budget.seed_value([{"total_actions": t or 999, "cycles": (t or 999) // 2, "covered": t is not None}
+                                 for t in s], reading) for s in SEEDS]  # fmt: skip
     assert values == [*expected, None]  # a seed that never covered has no figure under any reading
 
 

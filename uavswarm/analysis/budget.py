@@ -8,7 +8,7 @@ every budget and every reading beside the paper's Table:
 
 - :data:`READINGS`: ways to turn one seed's 30 training episodes into one number (the paper's
   "best": the fewest total actions among the covering episodes; the mean, median, first and
-  last covering episode);
+  last covering episode; the fewest cycles, as if a swarm's move counted once);
 - :func:`budget_records`: per budget, reading and cell of the paper's Table, the reproduction's
   mean ± std and n, the ratio to the paper's mean and Welch's test from summary statistics
   (``budget.csv``);
@@ -38,25 +38,46 @@ from uavswarm.analysis.writers import fixed, md_table, plus_minus, staged_output
 from uavswarm.errors import UavswarmError
 
 
-def _covered(episodes: Sequence[dict]) -> list[int]:
-    return [int(e["total_actions"]) for e in episodes if e["covered"]]
+def _covered(episodes: Sequence[dict]) -> list[dict]:
+    return [e for e in episodes if e["covered"]]
 
 
-def _first(values: list[int]) -> float | None:
-    return values[0] if values else None
+def _totals(episodes: list[dict]) -> list[int]:
+    return [int(e["total_actions"]) for e in episodes]
 
 
-def _last(values: list[int]) -> float | None:
-    return values[-1] if values else None
+def _best(episodes: list[dict]) -> float | None:
+    return min(_totals(episodes)) if episodes else None
 
 
-# One seed's figure from its training episodes; None when no episode covered the map.
-READINGS: dict[str, Callable[[list[int]], float | None]] = {
-    "best": lambda v: min(v) if v else None,  # the paper's: the fewest total actions of a covering episode
-    "median": lambda v: statistics.median(v) if v else None,
-    "mean": lambda v: statistics.fmean(v) if v else None,
-    "first": _first,  # the first episode that covered the map
-    "last": _last,  # the last episode that covered the map
+def _median(episodes: list[dict]) -> float | None:
+    return statistics.median(_totals(episodes)) if episodes else None
+
+
+def _mean(episodes: list[dict]) -> float | None:
+    return statistics.fmean(_totals(episodes)) if episodes else None
+
+
+def _first(episodes: list[dict]) -> float | None:
+    return int(episodes[0]["total_actions"]) if episodes else None
+
+
+def _last(episodes: list[dict]) -> float | None:
+    return int(episodes[-1]["total_actions"]) if episodes else None
+
+
+def _cycles(episodes: list[dict]) -> float | None:
+    return min(int(e["cycles"]) for e in episodes) if episodes else None
+
+
+# One seed's figure from its covering training episodes, in order; None when none covered the map.
+READINGS: dict[str, Callable[[list[dict]], float | None]] = {
+    "best": _best,
+    "median": _median,
+    "mean": _mean,
+    "first": _first,
+    "last": _last,
+    "cycles": _cycles,
 }
 READING_TEXT = {
     "best": "fewest total actions of a covering episode (the paper's reading)",
@@ -64,6 +85,7 @@ READING_TEXT = {
     "mean": "mean total actions of the covering episodes",
     "first": "total actions of the first covering episode",
     "last": "total actions of the last covering episode",
+    "cycles": "fewest cycles of a covering episode (as if the count were of lock-step cycles, one per swarm move)",
 }
 
 
