@@ -201,3 +201,19 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, module, case):
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr.startswith("error: ") and done.stderr.count("\n") == 1
     assert not list(target.glob("budget*")) + list(target.glob("ablation*")) if target.exists() else True
+
+
+def test_a_budget_that_fails_on_a_cell_does_not_look_better_for_it():
+    records = []
+    for b, means in ((100, ["", 50, 60, 70]), (1000, [500, 50, 60, 70])):
+        for k, mean in enumerate(means):
+            paper = 50.0 + 10 * k
+            ratio = "" if mean == "" else mean / paper
+            within = "" if mean == "" else abs(ratio - 1) <= 0.2
+            records.append({"max_cycles": b, "reading": "best", "map": "5x5", "uavs": 1 + k, "mode": "local",
+                            "model": "proposed", "paper_mean": paper, "mean": mean, "ratio": ratio,
+                            "within_20": within, "significant": False})  # fmt: skip
+    agree = {a["max_cycles"]: a for a in budget.agreement_records(records)}
+    # the cell 100 cycles never covered is left out at 1000 cycles too: the same three cells
+    assert [(a["cells"], a["with_data"], a["within_20"]) for a in agree.values()] == [(4, 3, 3), (4, 3, 3)]
+    assert agree[100]["spearman_p"] == "" and agree[100]["spearman_rho"] == pytest.approx(1.0)  # 3 pairs: no p

@@ -153,27 +153,32 @@ def _cell(record: dict) -> tuple:
     return record["map"], record["uavs"], record["mode"], record["model"]
 
 
+MIN_RANK_PAIRS = 5  # fewer pairs give Spearman's rho no p-value worth printing
+
+
 def agreement_records(records: Sequence[dict]) -> list[dict]:
-    """Per budget and reading, over the cells that every budget holds and that have a mean:
-    Spearman's rho against the paper's means, the cells within 20%, the median ratio, and the
-    cells whose Welch test is significant."""
+    """Per budget and reading, over the same cells for every budget: those that every budget holds
+    (``cells``) and, of them, those with a mean at every budget under this reading (``with_data``;
+    a cell no seed covered at some budget drops out at all of them, so no budget looks better by
+    failing): Spearman's rho against the paper's means (its p from :data:`MIN_RANK_PAIRS` pairs
+    on), the cells within 20%, the median ratio, and the cells whose Welch test is significant."""
     budgets = {r["max_cycles"] for r in records}
-    # only the cells every budget holds, so that the budgets are compared on the same cells
-    common = set.intersection(*({_cell(r) for r in records if r["max_cycles"] == b} for b in budgets))
+    held = set.intersection(*({_cell(r) for r in records if r["max_cycles"] == b} for b in budgets))
     out = []
     for budget, reading in dict.fromkeys((r["max_cycles"], r["reading"]) for r in records):
-        group = [r for r in records if (r["max_cycles"], r["reading"]) == (budget, reading) and _cell(r) in common]
-        both = [r for r in group if r["mean"] != ""]
+        mine = [r for r in records if r["reading"] == reading and _cell(r) in held]
+        covered = {c for c in held if all(r["mean"] != "" for r in mine if _cell(r) == c)}
+        both = [r for r in mine if r["max_cycles"] == budget and _cell(r) in covered]
         rank = spearman([r["paper_mean"] for r in both], [r["mean"] for r in both])
         out.append(
             {
                 "max_cycles": budget,
                 "reading": reading,
-                "cells": len(group),
+                "cells": len(held),
                 "with_data": len(both),
                 "within_20": sum(r["within_20"] is True for r in both),
                 "spearman_rho": _blank(rank.statistic),
-                "spearman_p": _blank(rank.p_value),
+                "spearman_p": _blank(rank.p_value) if len(both) >= MIN_RANK_PAIRS else "",
                 "median_ratio": statistics.median(r["ratio"] for r in both) if both else "",
                 "significant": sum(r["significant"] is True for r in both),
             }
@@ -183,6 +188,12 @@ def agreement_records(records: Sequence[dict]) -> list[dict]:
 
 def _value(cell):
     return None if cell == "" else cell
+
+
+def _rho(rho, p) -> str:
+    if rho == "":
+        return "–"
+    return f"{rho:.2f}" + ("" if p == "" else f" (p {p:.2g})")
 
 
 def budget_markdown(records: Sequence[dict], agreement: Sequence[dict], sources: Sequence[Path]) -> str:
@@ -221,10 +232,10 @@ def budget_markdown(records: Sequence[dict], agreement: Sequence[dict], sources:
         "",
         "## Agreement with the paper, per budget and reading",
         "",
-        f"Over the cells that every budget holds, those with a mean: Spearman's rank correlation with the "
-        f"paper's means, the cells within "
-        f"{AGREE:.0%} of the paper's mean, the median ratio reproduction / paper, and the cells whose Welch "
-        f"test (from summary statistics, alpha {ALPHA}) says they differ from the paper.",
+        "Over the same cells for every budget (those every budget holds and, for the reading, covers at every "
+        f"budget): Spearman's rank correlation with the paper's means (p from {MIN_RANK_PAIRS} cells on), "
+        f"the cells within {AGREE:.0%} of the paper's mean, the median ratio reproduction / paper, and the "
+        f"cells whose Welch test (from summary statistics, alpha {ALPHA}) says they differ from the paper.",
         "",
     ]
     body = [
@@ -233,7 +244,7 @@ def budget_markdown(records: Sequence[dict], agreement: Sequence[dict], sources:
             a["reading"],
             f"{a['with_data']}/{a['cells']}",
             f"{a['within_20']}/{a['with_data']}",
-            "–" if a["spearman_rho"] == "" else f"{a['spearman_rho']:.2f} (p {a['spearman_p']:.2g})",
+            _rho(a["spearman_rho"], a["spearman_p"]),
             fixed(_value(a["median_ratio"]), 2),
             f"{a['significant']}/{a['with_data']}",
         ]
