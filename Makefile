@@ -52,16 +52,16 @@ paper-quick: $(STAMP)  ## the same grid on a small budget (about 5 min on 2 core
 
 budget: $(STAMP)  ## the flight-budget experiment: 5x5 and 6x6 at 100, 200, 400 cycles (60 jobs), beside the paper sweep's 1000
 	$(PY) -m uavswarm.train -m +sweep=budget $(LAUNCHER) hydra.sweep.dir=$(BUDGET_DIR) $(ARGS)
-	$(PY) -m uavswarm.budget $(BUDGET_DIR) $(PAPER_DIR)
+	$(PY) -m uavswarm.budget $(BUDGET_DIR) $(wildcard $(PAPER_DIR))
 
 ablation: $(STAMP)  ## the nine fidelity switches undone one at a time and all together, 5x5 and 6x6, 2 global UAVs (20 jobs)
 	$(PY) -m uavswarm.train -m +sweep=ablation $(LAUNCHER) hydra.sweep.dir=$(ABLATION_DIR) $(ARGS)
 	$(PY) -m uavswarm.ablation $(ABLATION_DIR) $(PAPER_DIR)
 
 results: $(STAMP)  ## the reports of make paper, budget and ablation, copied into docs/results/ (tables, statistics, figures)
-	$(PY) -m uavswarm.plan -m planner=optimal map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 hydra.sweep.dir=$(PAPER_DIR)/planners
+	test -d $(PAPER_DIR)/planners || $(PY) -m uavswarm.plan -m planner=optimal map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 hydra.sweep.dir=$(PAPER_DIR)/planners
 	$(PY) -m uavswarm.report $(PAPER_DIR)
-	$(PY) -m uavswarm.budget $(BUDGET_DIR) $(PAPER_DIR)
+	$(PY) -m uavswarm.budget $(BUDGET_DIR) $(wildcard $(PAPER_DIR))
 	$(PY) -m uavswarm.ablation $(ABLATION_DIR) $(PAPER_DIR)
 	rm -rf docs/.results-new && mkdir -p docs/.results-new/paper docs/.results-new/budget docs/.results-new/ablation
 	cp -r $(PAPER_DIR)/table.csv $(PAPER_DIR)/stats.csv $(PAPER_DIR)/paper_comparison.csv $(PAPER_DIR)/claims.csv $(PAPER_DIR)/report.md $(PAPER_DIR)/figures docs/.results-new/paper/

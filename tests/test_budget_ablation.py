@@ -217,3 +217,12 @@ def test_a_budget_that_fails_on_a_cell_does_not_look_better_for_it():
     # the cell 100 cycles never covered is left out at 1000 cycles too: the same three cells
     assert [(a["cells"], a["with_data"], a["within_20"]) for a in agree.values()] == [(4, 3, 3), (4, 3, 3)]
     assert agree[100]["spearman_p"] == "" and agree[100]["spearman_rho"] == pytest.approx(1.0)  # 3 pairs: no p
+
+
+def test_an_ablation_refuses_variants_trained_otherwise_than_the_authors_runs(tmp_path):
+    key = JobKey("5x5", 2, "global", "proposed")
+    write_run(tmp_path / "a", key, [[50, 40]], max_cycles=1000, fidelity=TEXTBOOK)
+    write_run(tmp_path / "b", key, [[80, 100, 90]], max_cycles=1000)  # three episodes, not two
+    with pytest.raises(UavswarmError, match=r"differ in more than the fidelity switches \(episodes 3 vs 2\)"):
+        ablation.write_ablation_report(tmp_path, AUTHORS, TEXTBOOK)
+    assert not list(tmp_path.glob("ablation*"))

@@ -18,19 +18,22 @@ from uavswarm.errors import UavswarmError, exit_on_user_error
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m uavswarm.ablation", description=__doc__.splitlines()[2])
+    parser = argparse.ArgumentParser(
+        prog="python -m uavswarm.ablation", description=" ".join(__doc__.split("\n\n")[1].split())
+    )
     parser.add_argument("directory", help="the ablation's sweep directory (e.g. outputs/ablation)")
     parser.add_argument("others", nargs="*", help="more sweeps of the same configurations (e.g. outputs/paper)")
     parser.add_argument(
         "--paper-table", default=None, help="the paper's published Table (default: docs/paper_table.csv)"
     )
+    parser.error = lambda message: exit_on_user_error(UavswarmError(message))  # one line, status 2
     args = parser.parse_args(argv)
     authors = {name: values[0] for name, values in FIDELITY_CHOICES.items()}
     textbook = {name: values[1] for name, values in FIDELITY_CHOICES.items()}
     try:
         try:
             report = write_ablation_report(args.directory, authors, textbook, args.others, args.paper_table)
-        except PermissionError as error:
+        except OSError as error:  # e.g. a sweep directory the user may read but not write
             raise UavswarmError(f"cannot write the ablation report: {error}") from None
     except UavswarmError as error:
         exit_on_user_error(error)

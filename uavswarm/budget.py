@@ -17,17 +17,20 @@ from uavswarm.errors import UavswarmError, exit_on_user_error
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m uavswarm.budget", description=__doc__.splitlines()[2])
+    parser = argparse.ArgumentParser(
+        prog="python -m uavswarm.budget", description=" ".join(__doc__.split("\n\n")[1].split())
+    )
     parser.add_argument("directory", help="the budget experiment's sweep directory (e.g. outputs/budget)")
     parser.add_argument("others", nargs="*", help="more sweeps of the same configurations (e.g. outputs/paper)")
     parser.add_argument(
         "--paper-table", default=None, help="the paper's published Table (default: docs/paper_table.csv)"
     )
+    parser.error = lambda message: exit_on_user_error(UavswarmError(message))  # one line, status 2
     args = parser.parse_args(argv)
     try:
         try:
             report = write_budget_report(args.directory, args.others, args.paper_table)
-        except PermissionError as error:
+        except OSError as error:  # e.g. a sweep directory the user may read but not write
             raise UavswarmError(f"cannot write the budget report: {error}") from None
     except UavswarmError as error:
         exit_on_user_error(error)

@@ -24,6 +24,7 @@ from uavswarm.analysis.sweep import JobKey, Run, scan, sort_key
 from uavswarm.analysis.table import Row, build_rows
 from uavswarm.analysis.writers import fixed, md_table, plus_minus, staged_outputs, write_csv
 from uavswarm.errors import UavswarmError
+from uavswarm.results import config_differences
 
 AUTHORS = "authors"
 TEXTBOOK = "textbook (all nine)"
@@ -78,6 +79,7 @@ def ablation_records(
         if base is None:
             continue
         reference = Summary.of(base.best_values)
+        _check_comparable(base, [rows[(k, v)] for k, v in rows if k == key and v != AUTHORS])
         others = sorted((v for k, v in rows if k == key and v != AUTHORS), key=_variant_order(authors))
         variants = [AUTHORS, *others]
         for variant in variants:
@@ -105,6 +107,19 @@ def ablation_records(
                 }
             )
     return records
+
+
+def _check_comparable(base: Row, variants: Sequence[Row]) -> None:
+    """Refuse variants that differ from the authors' runs in more than the fidelity switches."""
+    plain = {k: v for k, v in base.settings.items() if k != "fidelity"}
+    for row in variants:
+        diff = config_differences(plain, {k: v for k, v in row.settings.items() if k != "fidelity"})
+        if diff:
+            shown = "; ".join(f"{k} {a!r} vs {b!r}" for k, a, b in diff[:3])
+            raise UavswarmError(
+                f"{base.key.label}: the authors' runs in {base.dirs[0]} and the variant in {row.dirs[0]} differ in "
+                f"more than the fidelity switches ({shown}): the ablation compares like with like"
+            )
 
 
 def _variant_order(authors: Mapping[str, str]):

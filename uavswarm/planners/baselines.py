@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> None:
             items = [c for c in items if c.name in wanted]
         if not items:
             raise UavswarmError(f"no case of --split {args.split} is named in --only")
-        planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
+        planners = tuple(dict.fromkeys(p.strip() for p in args.planners.split(",") if p.strip()))
         unknown = [p for p in planners if p not in PLANNERS or p == "policy"]
         if unknown or not planners:
             known = ", ".join(p for p in PLANNERS if p != "policy")

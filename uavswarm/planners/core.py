@@ -124,8 +124,9 @@ PLANNERS: dict[str, _Planner] = {
         {"iterations": "positive"},
     ),
 }
-# The classical planners the baselines and benchmarks compare: every planner but the learned one
-# (it needs a checkpoint) and the improvement search (it runs its whole time limit).
+# The planners the baselines and the planner benchmark compare by default: the exact one and the
+# three heuristics that came first; stc, darp and improve are added by name (the scale benchmark
+# runs them all; baselines --planners), the learned one needs a checkpoint.
 CLASSICAL = ("optimal", "greedy", "partition", "boustrophedon")
 
 

@@ -221,24 +221,32 @@ def improve(
     before = {name: max(searches[name].lengths) for name in ranked}
     rounds = dict.fromkeys(ranked, 0)
     flown = {}
-    for name in ranked:
+    # a cell can only move between UAVs that share a component: else nothing is to be searched
+    movable = len({grid.component[s] for s in grid.starts}) < grid.n_uavs
+    for name in ranked if movable else ():
         search = searches[name]
-        # the longest route first; for sum_of_lengths the sum of the routes then, from there
-        for by_sum in (False, True) if objective == "sum_of_lengths" else (False,):
-            search.by_sum = by_sum
-            while not deadline.passed() and search.round(deadline):
+        while not deadline.passed() and search.round(deadline):  # the longest route first
+            rounds[name] += 1
+        if rounds[name]:
+            flown[f"improve:{name}"] = walks_of(grid, search.routes)
+        if objective == "sum_of_lengths" and not deadline.passed():
+            # then the sum of the routes, from there, on a copy: the better of the two is kept
+            second = search.copy()
+            second.by_sum = True
+            while not deadline.passed() and second.round(deadline):
                 rounds[name] += 1
-            if rounds[name]:
-                walks = walks_of(grid, search.routes)
-                previous = flown.get(f"improve:{name}")
-                if previous is None or _value(grid, walks, objective) <= _value(grid, previous, objective):
-                    flown[f"improve:{name}"] = walks
+            walks = walks_of(grid, second.routes)
+            if _value(grid, walks, objective) < _value(grid, flown.get(f"improve:{name}", starts[name]), objective):
+                flown[f"improve:{name}"], searches[name] = walks, second
         if deadline.passed():
             break
+    # the kicks start from the best local optimum, judged by the key of the objective
+    for search in searches.values():
+        search.by_sum = objective == "sum_of_lengths"
     base = min(ranked, key=lambda n: (searches[n].key(searches[n].lengths), ranked.index(n)))
     current, done, kept_kicks = searches[base], 0, 0
     rng = random.Random(seed)
-    while done < kicks and grid.n_uavs > 1 and not deadline.passed():
+    while movable and done < kicks and not deadline.passed():
         trial = current.copy()
         trial.kick(rng, rng.randint(1, 4))
         while trial.round(deadline):
@@ -261,6 +269,7 @@ def improve(
         "longest_route_before": before[start],
         "longest_route": max(final.lengths) if kept.startswith("improve") else before[start],
         "kept": "improve" if kept.startswith("improve") else kept,
+        "kicked": kept.endswith("+kicks"),  # the kept routes came out of the kicks
         "improved": [name for name in ranked if rounds[name]],
         "kicks": done,
         "kicks_improving": kept_kicks,

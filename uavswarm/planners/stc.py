@@ -19,7 +19,7 @@ robots. Here:
   stretch), the UAVs taken in the order in which the tour passes their starts.
 
 Of the four offsets and both directions of the order, the plan with the fewest total actions is
-kept. On maps of up to :data:`EITHER_END_WORK` free cells x UAVs, that order is split once more
+kept. On maps of up to :data:`EITHER_END_WORK` free cells squared x UAVs, that order is split once more
 with each UAV free to enter its stretch at either end (a UAV that starts inside a stretch then
 sweeps it from the nearer end); the better of the two splits is kept. Otherwise the planner
 grows with the cells (a few searches of a cell's surroundings per inserted cell), so it plans
@@ -39,9 +39,9 @@ from uavswarm.planners.grid import Deadline, Grid, OutOfTimeError
 from uavswarm.planners.partition import balanced_partitions
 
 OFFSETS = ((0, 0), (0, 1), (1, 0), (1, 1))
-# Free cells x UAVs up to which the best order is also split with stretches entered from either
-# end (:func:`sweep_either_end`, quadratic in the cells: about 1.5 s at 64x64 with 16 UAVs).
-EITHER_END_WORK = 100_000
+# Free cells squared x UAVs up to which the best order is also split with stretches entered from
+# either end (:func:`sweep_either_end`: about 1.5 s at 64x64 with 16 UAVs, 2.2e8).
+EITHER_END_WORK = 250_000_000
 
 
 def stc(grid: Grid, deadline: Deadline | None = None) -> list[Walk]:
@@ -62,7 +62,7 @@ def stc(grid: Grid, deadline: Deadline | None = None) -> list[Walk]:
                 total = fly(grid, walks).total_actions
                 if best is None or total < best[0]:
                     best = (total, walks, candidate)
-        if len(grid) * grid.n_uavs <= EITHER_END_WORK:
+        if len(grid) ** 2 * grid.n_uavs <= EITHER_END_WORK:
             walks = sweep_either_end(grid, best[2], deadline)
             total = fly(grid, walks).total_actions
             if total < best[0]:
@@ -166,6 +166,8 @@ def stc_order(
     """Every free cell (of ``region``, if given) once: the spanning-tree cycles chained from
     ``start`` (default the first UAV's), the cells outside full blocks inserted beside a
     neighbour where they lengthen the order least."""
+    if region is not None and not region:
+        return []
     cycles = tree_cycles(grid, full_blocks(grid, offset, region))
     where = {cell: k for k, cycle in enumerate(cycles) for cell in cycle}
     order: list[int] = []
