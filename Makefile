@@ -37,7 +37,7 @@ train: $(STAMP)  ## the paper's system on 8x8, 2 UAVs, local networks, 5 seeds, 
 	$(PY) -m uavswarm.train map=8x8 uavs=2 mode=local episodes=10 $(ARGS)
 
 plan: $(STAMP)  ## every planner on one case, e.g. make plan ARGS="map=9x9 uavs=3"
-	$(PY) -m uavswarm.plan -m planner=optimal,greedy,partition,boustrophedon $(ARGS)
+	$(PY) -m uavswarm.plan -m planner=optimal,greedy,partition,boustrophedon,stc,darp,improve $(ARGS)
 
 plan-paper: $(STAMP)  ## every planner on the paper's 15 cases (outputs/plan-multirun/...)
 	$(PY) -m uavswarm.plan -m planner=optimal,greedy,partition,boustrophedon map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 $(ARGS)
