@@ -383,6 +383,10 @@ def test_impossible_coverage_is_a_clear_error(planner):
         ({"time_limit": 0}, "time_limit must be a positive number"),
         ({"planner": "greedy", "workers": 2}, "planner 'greedy' has no option 'workers'"),
         ({"planner": "partition", "iterations": 0}, "iterations must be a positive integer"),
+        ({"planner": "darp", "iterations": 0}, "iterations must be a positive integer"),
+        ({"planner": "improve", "kicks": -1}, "improve: kicks must be a non-negative integer, got -1"),
+        ({"planner": "improve", "seed": 1.5}, "improve: seed must be a non-negative integer"),
+        ({"planner": "stc", "kicks": 5}, "planner 'stc' has no option 'kicks'"),
     ],
 )
 def test_bad_arguments_are_clear_errors(kwargs, message):
