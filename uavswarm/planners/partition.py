@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -35,12 +35,19 @@ from uavswarm.planners.grid import UNREACHABLE, Deadline, Grid, OutOfTimeError
 STEP = 0.2
 
 
-def partition(grid: Grid, iterations: int = 200, deadline: Deadline | None = None) -> list[Walk]:
+def partition(
+    grid: Grid,
+    iterations: int = 200,
+    deadline: Deadline | None = None,
+    tour: Callable[[Grid, int, list[int], Deadline | None], Walk] | None = None,
+) -> list[Walk]:
     """One walk per UAV, each touring its own region: of the distinct partitions met in at most
     ``iterations`` rounds of balancing, the one whose tours take the fewest total actions.
 
     With a ``deadline``: once it passes, balancing stops and the best of the partitions toured
-    so far is returned.
+    so far is returned. ``tour(grid, start, region, deadline)`` covers one region from its UAV's
+    start (default: the nearest region cell first, again and again; DARP+STC passes its
+    spanning-tree tours).
 
     Raises:
         OutOfTimeError: ``deadline`` passed before the first partition was toured.
@@ -50,7 +57,8 @@ def partition(grid: Grid, iterations: int = 200, deadline: Deadline | None = Non
         for owner in balanced_partitions(grid, iterations, deadline):
             owner = np.asarray(owner)
             walks = [
-                _tour(grid, start, np.flatnonzero(owner == i).tolist(), deadline) for i, start in enumerate(grid.starts)
+                (tour or _tour)(grid, start, np.flatnonzero(owner == i).tolist(), deadline)
+                for i, start in enumerate(grid.starts)
             ]
             actions = fly(grid, walks).total_actions
             if best is None or actions < best[0]:

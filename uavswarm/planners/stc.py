@@ -36,7 +36,7 @@ import numpy as np
 from uavswarm.planners.boustrophedon import sweep
 from uavswarm.planners.flight import Walk, fly
 from uavswarm.planners.grid import Deadline, Grid, OutOfTimeError
-from uavswarm.planners.partition import balanced_partitions
+from uavswarm.planners.partition import partition
 
 OFFSETS = ((0, 0), (0, 1), (1, 0), (1, 1))
 # Free cells squared x UAVs up to which the best order is also split with stretches entered from
@@ -255,24 +255,11 @@ def darp_stc(grid: Grid, iterations: int = 200, deadline: Deadline | None = None
     Raises:
         OutOfTimeError: ``deadline`` passed before the first partition was toured.
     """
-    best: tuple[int, list[Walk]] | None = None
-    try:
-        for owner in balanced_partitions(grid, iterations, deadline):
-            regions: list[set[int]] = [set() for _ in grid.starts]
-            for cell, uav in enumerate(owner):
-                regions[uav].add(cell)
-            walks = [_region_walk(grid, start, region, deadline) for start, region in zip(grid.starts, regions)]
-            total = fly(grid, walks).total_actions
-            if best is None or total < best[0]:
-                best = (total, walks)
-    except OutOfTimeError:
-        if best is None:
-            raise
-    assert best is not None
-    return best[1]
+    return partition(grid, iterations, deadline, tour=_region_walk)
 
 
-def _region_walk(grid: Grid, start: int, region: set[int], deadline: Deadline | None) -> Walk:
+def _region_walk(grid: Grid, start: int, cells: list[int], deadline: Deadline | None) -> Walk:
+    region = set(cells)
     walk = [start]
     if not region - {start}:
         return walk
