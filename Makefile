@@ -82,6 +82,7 @@ generalist: $(STAMP)  ## train the generalist policy (resumable), then ship its 
 generalist-table: $(STAMP)  ## the policy beside the optimum and the heuristics on the test maps and paper cases (docs/generalist/table.md)
 	test -f docs/generalist/baselines.csv || $(PY) -m uavswarm.planners.baselines
 	$(PY) -m uavswarm.planners.generalist_table $(ARGS)
+	$(PY) -m uavswarm.compare --generalist docs/generalist/table.csv $(if $(wildcard $(PAPER_DIR)),--paper $(PAPER_DIR))
 
 report: $(STAMP)  ## table, statistics and figures of a sweep: make report DIR=outputs/paper-quick
 	$(PY) -m uavswarm.report $(or $(DIR),$(PAPER_DIR))

@@ -226,3 +226,35 @@ def test_an_ablation_refuses_variants_trained_otherwise_than_the_authors_runs(tm
     with pytest.raises(UavswarmError, match=r"differ in more than the fidelity switches \(episodes 3 vs 2\)"):
         ablation.write_ablation_report(tmp_path, AUTHORS, TEXTBOOK)
     assert not list(tmp_path.glob("ablation*"))
+
+
+# ---------------------------------------------------------------- the generalist beside the paper
+def test_the_generalist_table_sits_beside_the_papers_and_the_reproduction(tmp_path):
+    from uavswarm.analysis.generalist_paper import generalist_beside_paper
+
+    table = tmp_path / "table.csv"
+    columns = ["case", "split", "uavs", "reference", "proven", "policy_total", "policy+search_total", "optimal_total"]
+    with table.open("w", newline="") as f:
+        writer = csv.DictWriter(f, columns)
+        writer.writeheader()
+        writer.writerow({"case": "paper-5x5-2uav", "split": "paper", "uavs": 2, "reference": 22, "proven": "True",
+                         "policy_total": 25, "policy+search_total": 22, "optimal_total": 22})  # fmt: skip
+        writer.writerow({"case": "test-small-00", "split": "test", "uavs": 2, "reference": 31, "proven": "True",
+                         "policy_total": 36, "policy+search_total": 31, "optimal_total": 31})  # fmt: skip
+    sweep = tmp_path / "paper"
+    write_run(sweep / "a", JobKey("5x5", 2, "global", "proposed"), [[50, 40], [60, None]], max_cycles=1000)
+    text = generalist_beside_paper(table, sweep)
+    assert (tmp_path / "paper.md").read_text() == text
+    row = next(line for line in text.splitlines() if line.startswith("| paper-5x5-2uav"))
+    # optimum, policy, search, paper local, reproduction local (not run), paper global, reproduction global
+    assert (
+        row
+        == "| paper-5x5-2uav | 22 | 25 (1.14) | 22 (1.00) | 79.4 ± 7.8 | not in the sweep | 86.6 ± 34.6 | 50.0 ± 14.1 |"
+    )
+    assert "test-small-00" not in text and "greedy 1.136, with search 1.000" in text
+
+
+def test_the_compare_command_takes_one_of_the_two_inputs():
+    done = cli("uavswarm.compare")
+    assert done.returncode == 2 and done.stderr.startswith("error: give either a DQN sweep directory")
+    assert done.stderr.count("\n") == 1
