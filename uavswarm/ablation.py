@@ -14,7 +14,7 @@ import sys
 
 from uavswarm.algorithms.paper.config import FIDELITY_CHOICES
 from uavswarm.analysis.ablation import write_ablation_report
-from uavswarm.errors import UavswarmError, exit_on_user_error
+from uavswarm.errors import one_line_parser_errors, run_or_exit
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,17 +26,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--paper-table", default=None, help="the paper's published Table (default: docs/paper_table.csv)"
     )
-    parser.error = lambda message: exit_on_user_error(UavswarmError(message))  # one line, status 2
+    one_line_parser_errors(parser)
     args = parser.parse_args(argv)
     authors = {name: values[0] for name, values in FIDELITY_CHOICES.items()}
     textbook = {name: values[1] for name, values in FIDELITY_CHOICES.items()}
-    try:
-        try:
-            report = write_ablation_report(args.directory, authors, textbook, args.others, args.paper_table)
-        except OSError as error:  # e.g. a sweep directory the user may read but not write
-            raise UavswarmError(f"cannot write the ablation report: {error}") from None
-    except UavswarmError as error:
-        exit_on_user_error(error)
+    report = run_or_exit(
+        lambda: write_ablation_report(args.directory, authors, textbook, args.others, args.paper_table),
+        "the ablation report",
+    )
     print(f"{report.configurations} configuration(s), {report.variants} variant(s) beside the authors' code")
     for path in report.files:
         print(path)

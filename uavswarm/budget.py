@@ -13,7 +13,7 @@ import argparse
 import sys
 
 from uavswarm.analysis.budget import write_budget_report
-from uavswarm.errors import UavswarmError, exit_on_user_error
+from uavswarm.errors import one_line_parser_errors, run_or_exit
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -25,15 +25,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--paper-table", default=None, help="the paper's published Table (default: docs/paper_table.csv)"
     )
-    parser.error = lambda message: exit_on_user_error(UavswarmError(message))  # one line, status 2
+    one_line_parser_errors(parser)
     args = parser.parse_args(argv)
-    try:
-        try:
-            report = write_budget_report(args.directory, args.others, args.paper_table)
-        except OSError as error:  # e.g. a sweep directory the user may read but not write
-            raise UavswarmError(f"cannot write the budget report: {error}") from None
-    except UavswarmError as error:
-        exit_on_user_error(error)
+    report = run_or_exit(
+        lambda: write_budget_report(args.directory, args.others, args.paper_table), "the budget report"
+    )
     print(f"{report.cells} cell(s) at max_cycles {', '.join(map(str, report.budgets))}")
     for path in report.files:
         print(path)

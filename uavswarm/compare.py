@@ -19,7 +19,7 @@ from pathlib import Path
 
 from uavswarm.analysis.compare import write_comparison
 from uavswarm.analysis.generalist_paper import generalist_beside_paper
-from uavswarm.errors import UavswarmError, exit_on_user_error
+from uavswarm.errors import UavswarmError, exit_on_user_error, one_line_parser_errors, run_or_exit
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,20 +32,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--paper-table", type=Path, default=None, help="the paper's published Table (default: docs/paper_table.csv)"
     )
-    parser.error = lambda message: exit_on_user_error(UavswarmError(message))  # one line, status 2
+    one_line_parser_errors(parser)
     args = parser.parse_args(argv)
-    try:
-        if (args.directory is None) == (args.generalist is None):
-            raise UavswarmError("give either a DQN sweep directory or --generalist TABLE_CSV")
-        try:
-            if args.generalist is not None:
-                text = generalist_beside_paper(args.generalist, args.paper)
-            else:
-                text = write_comparison(args.directory, args.paper, args.paper_table)
-        except OSError as error:  # e.g. a sweep directory the user may read but not write
-            raise UavswarmError(f"cannot write the comparison: {error}") from None
-    except UavswarmError as error:
-        exit_on_user_error(error)
+    if (args.directory is None) == (args.generalist is None):
+        exit_on_user_error(UavswarmError("give either a DQN sweep directory or --generalist TABLE_CSV"))
+    if args.generalist is not None:
+        text = run_or_exit(lambda: generalist_beside_paper(args.generalist, args.paper), "the comparison")
+    else:
+        text = run_or_exit(lambda: write_comparison(args.directory, args.paper, args.paper_table), "the comparison")
     sys.stdout.write(text)
     return 0
 

@@ -20,7 +20,7 @@ import math
 import os
 from pathlib import Path
 
-from uavswarm.errors import UavswarmError, exit_on_user_error
+from uavswarm.errors import UavswarmError, exit_on_user_error, one_line_parser_errors
 from uavswarm.planners.core import CLASSICAL, PLANNERS, make_plan
 from uavswarm.task.suite import SPLITS, Case, case, cases
 
@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--only", nargs="+", metavar="NAME", help="just these cases (of the splits chosen)")
     parser.add_argument("--planners", default=",".join(CLASSICAL), help="comma-separated planners to run")
-    parser.error = lambda message: exit_on_user_error(UavswarmError(message))  # one line, status 2
+    one_line_parser_errors(parser)
     args = parser.parse_args(argv)
     try:
         items = [c for split in args.split.split(",") for c in cases(split.strip())]

@@ -19,7 +19,7 @@ import os
 from pathlib import Path
 from statistics import mean
 
-from uavswarm.errors import UavswarmError, exit_on_user_error
+from uavswarm.errors import UavswarmError, exit_on_user_error, one_line_parser_errors
 from uavswarm.planners.baselines import DEFAULT_OUT as DEFAULT_BASELINES
 from uavswarm.planners.baselines import read_baselines, read_rows, write_rows
 from uavswarm.planners.core import make_plan
@@ -202,7 +202,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rollouts", type=int, default=256)
     parser.add_argument("--baselines", type=Path, default=DEFAULT_BASELINES)
     parser.add_argument("--out-dir", type=Path, default=DEFAULT_OUT_DIR)
-    parser.error = lambda message: exit_on_user_error(UavswarmError(message))
+    one_line_parser_errors(parser)
     args = parser.parse_args(argv)
     try:
         items = [c for split in args.split.split(",") for c in cases(split.strip())]
