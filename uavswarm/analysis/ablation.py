@@ -22,7 +22,7 @@ from uavswarm.analysis.paper import PAPER_TABLE as DEFAULT_PAPER_TABLE
 from uavswarm.analysis.stats import ALPHA, welch_from_stats
 from uavswarm.analysis.sweep import JobKey, Run, scan, sort_key
 from uavswarm.analysis.table import Row, build_rows
-from uavswarm.analysis.writers import fixed, md_table, plus_minus, staged_outputs, write_csv
+from uavswarm.analysis.writers import csv_cell, fixed, from_csv_cell, md_table, plus_minus, staged_outputs, write_csv
 from uavswarm.errors import UavswarmError
 from uavswarm.results import config_differences
 
@@ -45,10 +45,6 @@ def fidelity_label(fidelity: Mapping[str, str], authors: Mapping[str, str], text
 ABLATION_COLUMNS = ["map", "uavs", "mode", "model", "variant", "paper_mean", "paper_std", "mean", "std", "n",
                     "n_seeds", "ratio_paper", "welch_p_paper", "ratio_authors", "welch_p_authors",
                     "covered_episodes", "episodes", "greedy_covered"]  # fmt: skip
-
-
-def _blank(value):
-    return "" if value is None else value
 
 
 def _p(a: Summary, b: Summary | None) -> float | None:
@@ -91,16 +87,16 @@ def ablation_records(
                 {
                     **key._asdict(),
                     "variant": variant,
-                    "paper_mean": _blank(p and p.mean),
-                    "paper_std": _blank(p and p.std),
-                    "mean": _blank(ours.mean),
-                    "std": _blank(ours.std),
+                    "paper_mean": csv_cell(p and p.mean),
+                    "paper_std": csv_cell(p and p.std),
+                    "mean": csv_cell(ours.mean),
+                    "std": csv_cell(ours.std),
                     "n": ours.n,
                     "n_seeds": len(row.seeds),
-                    "ratio_paper": _blank(_ratio(ours, p)),
-                    "welch_p_paper": _blank(_p(ours, p)),
-                    "ratio_authors": _blank(_ratio(ours, reference) if variant != AUTHORS else None),
-                    "welch_p_authors": _blank(_p(ours, reference) if variant != AUTHORS else None),
+                    "ratio_paper": csv_cell(_ratio(ours, p)),
+                    "welch_p_paper": csv_cell(_p(ours, p)),
+                    "ratio_authors": csv_cell(_ratio(ours, reference) if variant != AUTHORS else None),
+                    "welch_p_authors": csv_cell(_p(ours, reference) if variant != AUTHORS else None),
                     "covered_episodes": sum(bool(e["covered"]) for e in episodes),
                     "episodes": len(episodes),
                     "greedy_covered": len(row.eval_values),
@@ -145,11 +141,11 @@ def ablation_markdown(records: Sequence[dict], sources: Sequence[Path]) -> str:
     ]
     for key in dict.fromkeys((r["map"], r["uavs"], r["mode"], r["model"]) for r in records):
         group = [r for r in records if (r["map"], r["uavs"], r["mode"], r["model"]) == key]
-        paper = plus_minus(_value(group[0]["paper_mean"]), _value(group[0]["paper_std"]))
+        paper = plus_minus(from_csv_cell(group[0]["paper_mean"]), from_csv_cell(group[0]["paper_std"]))
         lines += ["", f"## {key[0]}, {key[1]} UAVs, {key[2]}, {key[3]} (paper: {paper})", ""]
         body = []
         for r in group:
-            best = "none covered" if r["mean"] == "" else plus_minus(r["mean"], _value(r["std"]))
+            best = "none covered" if r["mean"] == "" else plus_minus(r["mean"], from_csv_cell(r["std"]))
             body.append(
                 [
                     r["variant"],
@@ -165,10 +161,6 @@ def ablation_markdown(records: Sequence[dict], sources: Sequence[Path]) -> str:
             body,
         )
     return "\n".join(lines) + "\n"
-
-
-def _value(cell):
-    return None if cell == "" else cell
 
 
 def _versus(ratio, p) -> str:

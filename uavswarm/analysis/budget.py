@@ -34,7 +34,7 @@ from uavswarm.analysis.paper import PAPER_TABLE as DEFAULT_PAPER_TABLE
 from uavswarm.analysis.stats import ALPHA, spearman, welch_from_stats
 from uavswarm.analysis.sweep import JobKey, Run, scan, sort_key
 from uavswarm.analysis.table import Row, build_rows
-from uavswarm.analysis.writers import fixed, md_table, plus_minus, staged_outputs, write_csv
+from uavswarm.analysis.writers import csv_cell, fixed, from_csv_cell, md_table, plus_minus, staged_outputs, write_csv
 from uavswarm.errors import UavswarmError
 
 
@@ -106,10 +106,6 @@ BUDGET_COLUMNS = ["max_cycles", "reading", "map", "uavs", "mode", "model", "pape
                   "n", "n_seeds", "ratio", "within_20", "welch_t", "welch_p", "significant"]  # fmt: skip
 
 
-def _blank(value):
-    return "" if value is None else value
-
-
 def budget_records(budgets: Mapping[int, Sequence[Row]], paper: Mapping[JobKey, Summary]) -> list[dict]:
     """Per budget, reading and cell of the paper's Table that the runs hold (columns :data:`BUDGET_COLUMNS`)."""
     records = []
@@ -131,15 +127,15 @@ def budget_records(budgets: Mapping[int, Sequence[Row]], paper: Mapping[JobKey, 
                         **key._asdict(),
                         "paper_mean": p.mean,
                         "paper_std": p.std,
-                        "mean": _blank(ours.mean),
-                        "std": _blank(ours.std),
+                        "mean": csv_cell(ours.mean),
+                        "std": csv_cell(ours.std),
                         "n": ours.n,
                         "n_seeds": len(row.seeds),
-                        "ratio": _blank(ratio),
+                        "ratio": csv_cell(ratio),
                         "within_20": "" if ratio is None else abs(ratio - 1) <= AGREE,
-                        "welch_t": _blank(test and test.statistic),
-                        "welch_p": _blank(test and test.p_value),
-                        "significant": _blank(test and test.significant(ALPHA)),
+                        "welch_t": csv_cell(test and test.statistic),
+                        "welch_p": csv_cell(test and test.p_value),
+                        "significant": csv_cell(test and test.significant(ALPHA)),
                     }
                 )
     return records
@@ -177,17 +173,13 @@ def agreement_records(records: Sequence[dict]) -> list[dict]:
                 "cells": len(held),
                 "with_data": len(both),
                 "within_20": sum(r["within_20"] is True for r in both),
-                "spearman_rho": _blank(rank.statistic),
-                "spearman_p": _blank(rank.p_value) if len(both) >= MIN_RANK_PAIRS else "",
+                "spearman_rho": csv_cell(rank.statistic),
+                "spearman_p": csv_cell(rank.p_value) if len(both) >= MIN_RANK_PAIRS else "",
                 "median_ratio": statistics.median(r["ratio"] for r in both) if both else "",
                 "significant": sum(r["significant"] is True for r in both),
             }
         )
     return out
-
-
-def _value(cell):
-    return None if cell == "" else cell
 
 
 def _rho(rho, p) -> str:
@@ -224,8 +216,8 @@ def budget_markdown(records: Sequence[dict], agreement: Sequence[dict], sources:
             elif r["mean"] == "":
                 row.append(f"none covered (0/{r['n_seeds']})")
             else:
-                best_text = plus_minus(r["mean"], _value(r["std"]))
-                row.append(f"{best_text} ({r['n']}/{r['n_seeds']}) ×{fixed(_value(r['ratio']), 2)}")
+                best_text = plus_minus(r["mean"], from_csv_cell(r["std"]))
+                row.append(f"{best_text} ({r['n']}/{r['n_seeds']}) ×{fixed(from_csv_cell(r['ratio']), 2)}")
         body.append(row)
     lines += md_table(["Map", "UAVs", "Mode", "Model", "Paper"] + [f"{b} cycles" for b in budgets], body)
     lines += [
@@ -245,7 +237,7 @@ def budget_markdown(records: Sequence[dict], agreement: Sequence[dict], sources:
             f"{a['with_data']}/{a['cells']}",
             f"{a['within_20']}/{a['with_data']}",
             _rho(a["spearman_rho"], a["spearman_p"]),
-            fixed(_value(a["median_ratio"]), 2),
+            fixed(from_csv_cell(a["median_ratio"]), 2),
             f"{a['significant']}/{a['with_data']}",
         ]
         for a in agreement

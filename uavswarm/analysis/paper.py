@@ -29,7 +29,7 @@ from pathlib import Path
 from uavswarm.analysis.stats import ALPHA, TestResult, sign_test, spearman, variance_ratio_from_stats, welch_from_stats
 from uavswarm.analysis.sweep import MODES, PAPER_MODELS, JobKey, sort_key
 from uavswarm.analysis.table import Row
-from uavswarm.analysis.writers import fixed, md_table, plus_minus
+from uavswarm.analysis.writers import csv_cell, fixed, from_csv_cell, md_table, plus_minus
 from uavswarm.errors import UavswarmError
 from uavswarm.results import mean_std
 
@@ -159,10 +159,6 @@ COMPARISON_COLUMNS = ["map", "uavs", "mode", "model", "paper_mean", "paper_std",
                       "note", "protocol"]  # fmt: skip
 
 
-def _empty(value):
-    return "" if value is None else value
-
-
 def paper_comparison(rows: Sequence[Row], paper: Mapping[JobKey, Summary], label: str) -> list[dict]:
     """One record per cell of the paper's Table (columns :data:`COMPARISON_COLUMNS`, "" where unknown).
 
@@ -192,15 +188,15 @@ def paper_comparison(rows: Sequence[Row], paper: Mapping[JobKey, Summary], label
                 "paper_std": p.std,
                 "paper_n": p.n,
                 "present": row is not None,
-                "repro_mean": _empty(repro.mean),
-                "repro_std": _empty(repro.std),
+                "repro_mean": csv_cell(repro.mean),
+                "repro_std": csv_cell(repro.std),
                 "repro_n": repro.n,
                 "n_seeds": len(row.seeds) if row else 0,
-                "ratio": _empty(ratio),
+                "ratio": csv_cell(ratio),
                 "within_20": "" if ratio is None else abs(ratio - 1) <= AGREE,
-                "welch_t": _empty(test.statistic),
-                "welch_p": _empty(test.p_value),
-                "significant": _empty(significant),
+                "welch_t": csv_cell(test.statistic),
+                "welch_p": csv_cell(test.p_value),
+                "significant": csv_cell(significant),
                 "note": test.note,
                 "protocol": label,
             }
@@ -245,7 +241,7 @@ def comparison_section(records: Sequence[dict], label: str) -> list[str]:
     body = []
     for r in present:
         key = JobKey(r["map"], r["uavs"], r["mode"], r["model"])
-        repro = "none covered" if r["repro_mean"] == "" else plus_minus(r["repro_mean"], _value(r["repro_std"]))
+        repro = "none covered" if r["repro_mean"] == "" else plus_minus(r["repro_mean"], from_csv_cell(r["repro_std"]))
         body.append(
             [
                 r["map"],
@@ -255,8 +251,8 @@ def comparison_section(records: Sequence[dict], label: str) -> list[str]:
                 plus_minus(r["paper_mean"], r["paper_std"]),
                 repro,
                 f"{r['repro_n']}/{r['n_seeds']}",
-                fixed(_value(r["ratio"]), 2),
-                fixed(_value(r["welch_t"]), 2),
+                fixed(from_csv_cell(r["ratio"]), 2),
+                fixed(from_csv_cell(r["welch_t"]), 2),
                 "–" if r["welch_p"] == "" else f"{r['welch_p']:.3g}",
                 {True: "yes", False: "no", "": "n/a"}[r["significant"]],
             ]
@@ -273,10 +269,6 @@ def comparison_section(records: Sequence[dict], label: str) -> list[str]:
         names = ", ".join(JobKey(r["map"], r["uavs"], r["mode"], r["model"]).label for r in missing)
         out += ["", f"Missing from the sweep ({len(missing)} of {len(records)} cells): {names}."]
     return out
-
-
-def _value(cell):
-    return None if cell == "" else cell
 
 
 # ---------------------------------------------------------------------------- the claims
@@ -342,8 +334,8 @@ def judge(pair: Pair, a: Summary | None, b: Summary | None) -> dict:
     direction (for c: significant either way, which contradicts the claim)."""
     a = a or Summary(None, None, 0)
     b = b or Summary(None, None, 0)
-    record = {"claim": pair.claim, "a": pair.a.label, "b": pair.b.label, "mean_a": _empty(a.mean),
-              "mean_b": _empty(b.mean), "std_a": _empty(a.std), "std_b": _empty(b.std),
+    record = {"claim": pair.claim, "a": pair.a.label, "b": pair.b.label, "mean_a": csv_cell(a.mean),
+              "mean_b": csv_cell(b.mean), "std_a": csv_cell(a.std), "std_b": csv_cell(b.std),
               "n_a": a.n, "n_b": b.n}  # fmt: skip
     if pair.claim == "d":
         test = variance_ratio_from_stats(a.std, a.n, b.std, b.n)
@@ -362,8 +354,8 @@ def judge(pair: Pair, a: Summary | None, b: Summary | None) -> dict:
     sig = test.significant(ALPHA)
     if sig is not None and pair.claim != "c":
         sig = sig and holds is True
-    record.update(holds=holds, test=name, statistic=_empty(test.statistic), p_value=_empty(test.p_value),
-                  significant=_empty(sig), note=test.note)  # fmt: skip
+    record.update(holds=holds, test=name, statistic=csv_cell(test.statistic), p_value=csv_cell(test.p_value),
+                  significant=csv_cell(sig), note=test.note)  # fmt: skip
     return record
 
 

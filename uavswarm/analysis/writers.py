@@ -21,6 +21,16 @@ def write_csv(path: Path, columns: list[str], records: list[dict]) -> Path:
     return path
 
 
+def csv_cell(value):
+    """``value`` for a CSV record: an empty cell for None."""
+    return "" if value is None else value
+
+
+def from_csv_cell(cell):
+    """A CSV record's ``cell`` back: None for an empty cell."""
+    return None if cell == "" else cell
+
+
 def md_table(header: list[str], body: list[list[str]]) -> list[str]:
     """The lines of a Markdown table."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
