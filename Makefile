@@ -58,16 +58,12 @@ ablation: $(STAMP)  ## the nine fidelity switches undone one at a time and all t
 	$(PY) -m uavswarm.train -m +sweep=ablation $(LAUNCHER) hydra.sweep.dir=$(ABLATION_DIR) $(ARGS)
 	$(PY) -m uavswarm.ablation $(ABLATION_DIR) $(PAPER_DIR)
 
-results: $(STAMP)  ## the reports of make paper, budget and ablation, copied into docs/results/ (tables, statistics, figures)
+results: $(STAMP)  ## the reports of make paper, budget and ablation, copied into docs/results/ (tables, statistics, figures) and the README's tables
 	test -d $(PAPER_DIR)/planners || $(PY) -m uavswarm.plan -m planner=optimal map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 hydra.sweep.dir=$(PAPER_DIR)/planners
 	$(PY) -m uavswarm.report $(PAPER_DIR)
 	$(PY) -m uavswarm.budget $(BUDGET_DIR) $(wildcard $(PAPER_DIR))
 	$(PY) -m uavswarm.ablation $(ABLATION_DIR) $(PAPER_DIR)
-	rm -rf docs/.results-new && mkdir -p docs/.results-new/paper docs/.results-new/budget docs/.results-new/ablation
-	cp -r $(PAPER_DIR)/table.csv $(PAPER_DIR)/stats.csv $(PAPER_DIR)/paper_comparison.csv $(PAPER_DIR)/claims.csv $(PAPER_DIR)/report.md $(PAPER_DIR)/figures docs/.results-new/paper/
-	cp $(BUDGET_DIR)/budget.csv $(BUDGET_DIR)/budget_agreement.csv $(BUDGET_DIR)/budget.md docs/.results-new/budget/
-	cp $(ABLATION_DIR)/ablation.csv $(ABLATION_DIR)/ablation.md docs/.results-new/ablation/
-	rm -rf docs/results && mv docs/.results-new docs/results
+	$(PY) -m uavswarm.publish $(PAPER_DIR) $(BUDGET_DIR) $(ABLATION_DIR) --to docs/results --readme README.md
 
 dqn-table: $(STAMP)  ## the DQN on the 15 paper cases, both modes (25 jobs), the optima, then the comparison table
 	test -d $(DQN_DIR)/planners || $(PY) -m uavswarm.plan -m planner=optimal map=5x5,6x6,7x7,8x8,9x9 uavs=1,2,3 \

@@ -29,7 +29,19 @@ PACKAGE = ROOT / "uavswarm"
 FOUNDATION = ("uavswarm.errors", "uavswarm.seeding", "uavswarm.results")
 ENTRY_POINTS = tuple(
     f"uavswarm.{name}"
-    for name in ("train", "plan", "report", "compare", "budget", "ablation", "bench", "cli", "config", "generalist")
+    for name in (
+        "train",
+        "plan",
+        "report",
+        "compare",
+        "budget",
+        "ablation",
+        "publish",
+        "bench",
+        "cli",
+        "config",
+        "generalist",
+    )
 )
 # the package-level modules every algorithm may share; any other uavswarm.algorithms.X is one algorithm
 ALGORITHMS_COMMON = ("uavswarm.algorithms", "uavswarm.algorithms.common", "uavswarm.algorithms.base")

@@ -4,6 +4,7 @@ heuristics are deterministic; bad input and impossible coverage are clear errors
 
 import functools
 import importlib.util
+import itertools
 import random
 from collections import deque
 
@@ -386,6 +387,7 @@ def test_impossible_coverage_is_a_clear_error(planner):
         ({"planner": "darp", "iterations": 0}, "iterations must be a positive integer"),
         ({"planner": "improve", "kicks": -1}, "improve: kicks must be a non-negative integer, got -1"),
         ({"planner": "improve", "seed": 1.5}, "improve: seed must be a non-negative integer"),
+        ({"planner": "improve", "prove": 1}, "improve: prove must be true or false, got 1"),
         ({"planner": "stc", "kicks": 5}, "planner 'stc' has no option 'kicks'"),
     ],
 )
@@ -419,8 +421,9 @@ def test_plan_files_round_trip_and_load_from_a_tree(tmp_path):
 @pytest.mark.parametrize(("name", "n"), [("8x8", 3), ("9x9", 2)])
 def test_improve_never_loses_to_its_starting_plans_and_is_deterministic(name, n):
     layout = load_map(name, n)
-    plan = make_plan(layout, "improve", time_limit=20)
-    again = make_plan(layout, "improve", time_limit=20)
+    plan = make_plan(layout, "improve", time_limit=20, prove=False)  # the local search alone
+    again = make_plan(layout, "improve", time_limit=20, prove=False)
+    assert plan.details["exact"] == "off"
     assert plan.actions == again.actions and plan.covered
     starts = [make_plan(layout, p).total_actions for p in ("greedy", "boustrophedon", "stc", "partition")]
     assert plan.total_actions <= min(starts)  # the improved routes, or the best starting plan
@@ -440,14 +443,99 @@ def test_improve_optimises_the_objective_it_is_asked_for(objective):
     assert_replays(plan)
 
 
+@pytest.mark.skipif(not HAS_ORTOOLS, reason="the exact stage needs OR-Tools")
+@pytest.mark.parametrize(("name", "n", "optimum"), [("7x7", 3, 41), ("8x8", 3, 64)])
+def test_the_exact_stage_proves_the_improved_plan_optimal(name, n, optimum):
+    layout = load_map(name, n)
+    local = make_plan(layout, "improve", kicks=0, prove=False)
+    plan = make_plan(layout, "improve", kicks=0)
+    assert local.total_actions > optimum and not local.optimal  # the local search alone stops short
+    assert plan.total_actions == plan.bound == optimum and plan.optimal  # the values below ruled out
+    assert plan.details["exact"] == "optimal" and plan.details["kept"] == "exact"
+    assert_replays(plan)
+
+
+@pytest.mark.skipif(not HAS_ORTOOLS, reason="the exact stage needs OR-Tools")
+def test_the_exact_stage_is_skipped_where_the_model_would_be_too_large():
+    layout = make_map("open", ["." * 40] * 40, 1)  # 1,600 free cells: over the model-size guard
+    plan = make_plan(layout, "improve", kicks=0)
+    assert plan.details["exact"] == "model too large"
+    assert plan.bound == Bounds(Grid(layout)).lower_bound("total_actions")
+
+
 def test_the_iterated_local_search_is_seeded_and_beats_the_local_optimum():
     layout = load_map("8x8", 3)  # optimum 64
-    alone = make_plan(layout, "improve", kicks=0)
-    kicked = make_plan(layout, "improve", kicks=300)
-    again = make_plan(layout, "improve", kicks=300)
-    other = make_plan(layout, "improve", kicks=300, seed=1)
+    alone = make_plan(layout, "improve", kicks=0, prove=False)
+    kicked = make_plan(layout, "improve", kicks=300, prove=False)
+    again = make_plan(layout, "improve", kicks=300, prove=False)
+    other = make_plan(layout, "improve", kicks=300, seed=1, prove=False)
     assert alone.details["kicks"] == 0 and kicked.details["kicks"] == 300
     assert kicked.actions == again.actions  # the same seed, every kick within the time limit
     assert kicked.actions != other.actions  # another random stream, another plan
     assert 64 <= kicked.total_actions < alone.total_actions and kicked.details["kicks_improving"] > 0
     assert_replays(kicked)
+
+
+def _route_length(dist, order):
+    return sum(dist[a, b] for a, b in itertools.pairwise(order))
+
+
+def _one_move_better(dist, order):
+    """Whether one 2-opt or or-opt move (segments of 1-3, either way round) shortens ``order``,
+    by enumerating every such move (independently of :func:`reorder`)."""
+    length, k = _route_length(dist, order), len(order)
+    candidates = []
+    for i in range(1, k):
+        for j in range(i + 1, k):
+            candidates.append(order[:i] + order[i : j + 1][::-1] + order[j + 1 :])
+    for size in (1, 2, 3):
+        for i in range(1, k - size + 1):
+            segment, rest = order[i : i + size], order[:i] + order[i + size :]
+            for q in range(1, len(rest) + 1):
+                for piece in (segment, segment[::-1]):
+                    candidates.append(rest[:q] + piece + rest[q:])
+    return any(_route_length(dist, c) < length for c in candidates)
+
+
+def test_reorder_leaves_no_shortening_2opt_or_oropt_move():
+    import numpy as np
+
+    from uavswarm.planners.improve import reorder
+
+    rng = random.Random(3)
+    for _ in range(40):
+        layout = make_map("r", ["." * 6] * 5, 1)
+        grid = Grid(layout)
+        cells = [0, *rng.sample(range(1, len(grid)), rng.randint(2, 8))]
+        dist = np.array([[grid.distance(a, b) for b in cells] for a in cells], dtype=float)
+        order = reorder(dist)
+        assert order[0] == 0 and sorted(order) == list(range(len(cells)))
+        assert _route_length(dist, order) <= _route_length(dist, list(range(len(cells))))
+        assert not _one_move_better(dist, order)
+
+
+def test_reorder_takes_out_a_detour_and_respects_forbidden_legs():
+    import numpy as np
+
+    from uavswarm.planners.improve import reorder
+
+    line = np.abs(np.subtract.outer(np.arange(5.0), np.arange(5.0)))  # cells on a line
+    route = [0, 2, 1, 3, 4]
+    # flown as 0, 2, 1, 3, 4 (6 moves); by position (positions 0, 2, 1, 3, 4 of the route): 4 moves
+    assert reorder(line[np.ix_(route, route)]) == [0, 2, 1, 3, 4]
+    far = line.copy()
+    far[far > 1] = np.inf  # only neighbours may follow each other: the route already is one
+    assert reorder(far) == [0, 1, 2, 3, 4]
+
+
+def test_distance_block_is_the_bfs_distance_cut_at_the_radius():
+    import numpy as np
+
+    layout = make_map("w", ["......", ".####.", "......"], 1)
+    grid = Grid(layout)
+    cells = list(range(len(grid)))
+    block = grid.distance_block(cells, radius=4)
+    for a in cells:
+        for b in cells:
+            d = grid.distance(a, b)
+            assert block[a, b] == (d if d <= 4 else np.inf)

@@ -99,11 +99,10 @@ def _policy(grid: Grid, objective: str, deadline: Deadline, options: dict) -> tu
     return walks, None, details
 
 
-def _improve(grid: Grid, objective: str, deadline: Deadline, options: dict) -> tuple[list[Walk], None, dict]:
+def _improve(grid: Grid, objective: str, deadline: Deadline, options: dict) -> tuple[list[Walk], int | None, dict]:
     from uavswarm.planners.improve import improve
 
-    walks, details = improve(grid, deadline, objective, **options)
-    return walks, None, details
+    return improve(grid, deadline, objective, **options)
 
 
 PLANNERS: dict[str, _Planner] = {
@@ -117,7 +116,7 @@ PLANNERS: dict[str, _Planner] = {
     ),
     "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None, {}), {}),
     "policy": _Planner(_policy, {"checkpoint": "path", "rollouts": "count", "seed": "count"}),
-    "improve": _Planner(_improve, {"kicks": "count", "seed": "count"}),
+    "improve": _Planner(_improve, {"kicks": "count", "seed": "count", "prove": "flag"}),
     "stc": _Planner(lambda grid, objective, deadline, o: (stc(grid, deadline), None, {}), {}),
     "darp": _Planner(
         lambda grid, objective, deadline, o: (darp_stc(grid, deadline=deadline, **o), None, {}),
@@ -134,6 +133,10 @@ def _check_option(planner: str, key: str, kind: str, value) -> None:
     if kind == "path":
         if not isinstance(value, str):
             raise UavswarmError(f"{planner}: {key} must be a file path, got {value!r}")
+        return
+    if kind == "flag":
+        if not isinstance(value, bool):
+            raise UavswarmError(f"{planner}: {key} must be true or false, got {value!r}")
         return
     least = 1 if kind == "positive" else 0
     if isinstance(value, bool) or not isinstance(value, int) or value < least:
@@ -185,8 +188,9 @@ def make_plan(
         options: the planner's own: ``workers`` (optimal: CP-SAT threads, default 1),
             ``iterations`` (partition, darp: balancing rounds, default 200), ``checkpoint``, ``rollouts``
             and ``seed`` (policy: the weights, default the shipped ones; sampled flights of the
-            search, default 0; their random stream); ``kicks`` and ``seed`` (improve: rounds of
-            its iterated local search, default 1000; their random stream, default 0).
+            search, default 0; their random stream); ``kicks``, ``seed`` and ``prove`` (improve:
+            rounds of its iterated local search, default 1000; their random stream, default 0;
+            its exact stage, default True).
 
     Raises:
         UavswarmError: unknown planner, objective or option, a bad value, a map that cannot be

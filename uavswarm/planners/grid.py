@@ -9,7 +9,9 @@ Every search here touches only what it needs: :meth:`Grid.nearest` stops at the 
 holding a wanted cell and :meth:`Grid.path` at the BFS layer of its source, so a planner that
 steps from cell to cell pays for the distance it covers, not for the map (a full BFS per step
 made the heuristics quadratic in the cells). Full distance tables (:attr:`Grid.distances`) are
-kept only for the few cells that ask for them, the UAVs' starts and the partition's seeds.
+kept only for the few cells that ask for them, the UAVs' starts and the partition's seeds;
+:meth:`Grid.distance_block` gives the distances among a set of cells at once (compiled
+breadth-first searches, cut at a radius), for the route search's reordering.
 
 :class:`Deadline` is the one clock every planner stage reads; a stage that runs out raises
 :class:`OutOfTimeError`.
@@ -22,6 +24,8 @@ import time
 from collections import deque
 from collections.abc import Callable
 from functools import lru_cache
+
+import numpy as np
 
 from uavswarm.errors import MapError
 from uavswarm.task import maps
@@ -92,6 +96,7 @@ class Grid:
             raise MapError(f"{layout.name}: start {missing[0]} is not a free cell")
         self.starts: list[int] = [self.index[tuple(s)] for s in layout.starts]
         self.distances = lru_cache(maxsize=DISTANCE_TABLES)(self._bfs)
+        self._graph = None  # the scipy graph of distance_block, built on its first call
         # component[cell]: the first UAV whose start reaches the cell; UAVs in different
         # components never meet, so planners treat each component on its own.
         self.component: list[int] = [UNREACHABLE] * len(self.cells)
@@ -130,6 +135,26 @@ class Grid:
                     dist[v] = dist[u] + 1
                     queue.append(v)
         return dist
+
+    def distance_block(self, cells: list[int], radius: int) -> np.ndarray:
+        """``[k, k]`` moves between each pair of ``cells`` (float), ``inf`` where a pair is more
+        than ``radius`` moves apart (or not connected): one breadth-first search per cell, in
+        SciPy's compiled ``dijkstra``, each stopped at ``radius``, in blocks of sources so that
+        memory stays ``O(block x cells of the map)``."""
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        if self._graph is None:
+            rows = [u for u, near in enumerate(self.neighbours) for _ in near]
+            cols = [v for near in self.neighbours for v in near]
+            self._graph = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(self), len(self)))
+        cells = np.asarray(cells, dtype=np.int64)
+        block = max(1, 2_000_000 // max(1, len(self)))
+        out = np.empty((len(cells), len(cells)))
+        for lo in range(0, len(cells), block):
+            part = dijkstra(self._graph, directed=True, indices=cells[lo : lo + block], unweighted=True, limit=radius)
+            out[lo : lo + block] = part[:, cells]
+        return out
 
     def nearest(self, source: int, wanted: Callable[[int], bool]) -> int | None:
         """The closest cell (in moves) from ``source`` for which ``wanted(cell)`` holds, the

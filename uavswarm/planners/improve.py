@@ -7,7 +7,10 @@ lock-step figures follow (the makespan, and the total actions, about ``n`` times
 takes the longest route and tries its cells, those whose removal shortens it most first: a cell
 moves to the position in another route where it lengthens that route least, when the route lengths,
 longest first, then compare lower (the longest shorter, or as long with the next one shorter, and
-so on). The search stops at the time limit or when no such move is left (a local optimum). The
+so on). When no cell can move, each route changed since it was last reordered (the longest
+first) is reordered within itself (:func:`reorder`: 2-opt, and or-opt of one to three cells,
+until neither shortens it), which shortens it without touching the others, and the moves between
+routes go on. The search stops at the time limit or when neither is left (a local optimum). The
 local search itself draws no random number: ties go by cell index.
 
 Starting plans: spanning-tree coverage (:mod:`uavswarm.planners.stc`), boustrophedon and greedy,
@@ -24,6 +27,14 @@ stream is ``seed``'s; with the same seed the plan is the same whenever every kic
 the time limit (``details`` counts the kicks done). Distances are breadth-first searches from the
 cells tried (the grid keeps the last few tables) and searches that stop at their target for the
 legs, so a round costs a few searches of the map.
+
+Last, the exact stage (``prove``, on by default), where the exact planner's model fits
+(:data:`~uavswarm.planners.optimal.MAX_MODEL_BOOLEANS`) and OR-Tools is installed: with the time
+left, :func:`~uavswarm.planners.optimal.deepen` rules out the values from the proven bound up to
+the plan's, one CP-SAT probe at a time, and returns a better plan if a probe finds one. The plan
+is then proven optimal, or its bound raised as far as the time allowed (``details["exact"]``
+says which, or why the stage did not run). On the paper's maps it finishes in seconds; on large
+maps the local search takes the whole time limit and the stage does not run.
 """
 
 from __future__ import annotations
@@ -32,6 +43,11 @@ import contextlib
 import random
 from itertools import pairwise
 
+import numpy as np
+
+from uavswarm.errors import UavswarmError
+from uavswarm.planners import optimal as exact
+from uavswarm.planners.bounds import Bounds
 from uavswarm.planners.boustrophedon import boustrophedon
 from uavswarm.planners.flight import Walk, fly, objective_value
 from uavswarm.planners.greedy import greedy
@@ -41,6 +57,10 @@ from uavswarm.planners.stc import stc
 
 # the length of a leg between cells of different components: no move ever creates one
 FAR = 10**9
+# reordering a route never makes a leg longer than this (the distances it reads stop there)
+REORDER_RADIUS = 32
+# or-opt moves segments of up to this many consecutive cells
+SEGMENT = 3
 
 
 def routes_of(grid: Grid, walks: list[Walk]) -> list[list[int]]:
@@ -91,6 +111,7 @@ class RouteSearch:
         self.routes = [list(r) for r in routes]
         self.legs = [[self.d(a, b) for a, b in pairwise(r)] for r in self.routes]
         self.lengths = [sum(legs) for legs in self.legs]
+        self.unordered = set(range(len(self.routes)))  # routes changed since their last reorder
 
     def d(self, a: int, b: int) -> int:
         d = self.grid.distance(a, b)  # searches only as far as b: consecutive cells are mostly near
@@ -105,7 +126,31 @@ class RouteSearch:
     def round(self, deadline: Deadline | None = None) -> bool:
         """One improving move, if there is one; False at a local optimum (or the deadline)."""
         order = sorted(range(len(self.routes)), key=lambda i: (-self.lengths[i], i))
-        return any(self._round_from(i, deadline) for i in (order if self.by_sum else order[:1]))
+        if any(self._round_from(i, deadline) for i in (order if self.by_sum else order[:1])):
+            return True
+        # a shorter route lowers the key whichever it is (the lengths are compared longest first)
+        for i in [i for i in order if i in self.unordered]:
+            if deadline is not None and deadline.passed():
+                return False
+            self.unordered.discard(i)
+            if self._reorder(i):
+                return True
+        return False
+
+    def _reorder(self, i: int) -> bool:
+        """Reorder route ``i`` within itself (:func:`reorder`); True if that shortened it."""
+        route = self.routes[i]
+        if len(route) < 3:
+            return False
+        dist = self.grid.distance_block(route, REORDER_RADIUS)
+        for k, leg in enumerate(self.legs[i]):  # the legs flown now, however long
+            dist[k, k + 1] = dist[k + 1, k] = leg
+        order = reorder(dist)
+        legs = [int(dist[a, b]) for a, b in pairwise(order)]
+        if sum(legs) >= self.lengths[i]:
+            return False
+        self.routes[i], self.legs[i], self.lengths[i] = [route[k] for k in order], legs, sum(legs)
+        return True
 
     def _round_from(self, longest: int, deadline: Deadline | None) -> bool:
         """One improving move of a cell out of route ``longest``, if there is one."""
@@ -156,6 +201,7 @@ class RouteSearch:
         twin.routes = [list(r) for r in self.routes]
         twin.legs = [list(legs) for legs in self.legs]
         twin.lengths = list(self.lengths)
+        twin.unordered = set(self.unordered)
         return twin
 
     def kick(self, rng: random.Random, moves: int) -> None:
@@ -193,15 +239,77 @@ class RouteSearch:
         new = [self.d(other[pos - 1], cell)] + ([self.d(cell, other[pos + 1])] if pos + 1 < len(other) else [])
         other_legs[pos - 1 : pos] = new if pos + 1 < len(other) else new[:1]
         self.lengths[j] = sum(other_legs)
+        self.unordered |= {i, j}
+
+
+def reorder(dist: np.ndarray) -> list[int]:
+    """An order of a route's cells ``0..k-1`` (cell 0, the start, first; the end open) that
+    neither 2-opt (reversing a stretch) nor or-opt (moving one to :data:`SEGMENT` consecutive
+    cells elsewhere, either way round) can shorten, starting from ``0..k-1``.
+
+    ``dist[a, b]``: the leg from cell ``a`` to ``b`` (symmetric; ``inf`` forbids the leg; the
+    legs of ``0..k-1`` must be finite). Every move taken shortens the route by at least one, so
+    the loop ends; the first best move of each position is taken, so the order is deterministic.
+    """
+    k = len(dist)
+    order = np.arange(k)
+    improved = True
+    while improved:
+        improved = False
+        for i in range(1, k - 1):  # 2-opt: reverse order[i..j]
+            a, b, c = order[i - 1], order[i], order[i + 1 :]
+            e = np.append(order[i + 2 :], -1)  # each j's successor, none after the last
+            tail = e >= 0
+            old = dist[a, b] + np.where(tail, dist[c, e], 0.0)
+            new = dist[a, c] + np.where(tail, dist[b, e], 0.0)
+            j = int(np.argmax(old - new))
+            if old[j] - new[j] > 0:
+                order[i : i + j + 2] = order[i : i + j + 2][::-1].copy()
+                improved = True
+        for size in range(1, SEGMENT + 1):  # or-opt: move order[i..i+size-1]
+            i = 1
+            while i + size <= k:
+                segment, before = order[i : i + size], order[i - 1]
+                after = order[i + size] if i + size < k else -1
+                joined = dist[segment[-1], after] - dist[before, after] if after >= 0 else 0.0
+                saved = dist[before, segment[0]] + joined
+                if not np.isfinite(saved):  # its neighbours cannot be joined: it stays
+                    i += 1
+                    continue
+                rest = np.concatenate([order[:i], order[i + size :]])
+                left, right = rest, np.append(rest[1:], -1)  # insert between left[q] and right[q]
+                inner = right >= 0
+                base = np.where(inner, dist[left, np.maximum(right, 0)], 0.0)
+                best = None
+                for first, last in ((segment[0], segment[-1]), (segment[-1], segment[0])):
+                    cost = dist[left, first] + np.where(inner, dist[last, np.maximum(right, 0)], 0.0) - base
+                    q = int(np.argmin(cost))
+                    if cost[q] < saved and (best is None or cost[q] < best[0]):
+                        best = (cost[q], q, first == segment[0])
+                if best is None:
+                    i += 1
+                    continue
+                _, q, forward = best
+                moved = segment if forward else segment[::-1]
+                order = np.concatenate([rest[: q + 1], moved, rest[q + 1 :]])
+                improved = True
+    return [int(x) for x in order]
 
 
 def improve(
-    grid: Grid, deadline: Deadline, objective: str = "total_actions", kicks: int = 1000, seed: int = 0
-) -> tuple[list[Walk], dict]:
-    """The improved walks, and the plan's details (starting planner, rounds, longest routes, kicks).
+    grid: Grid,
+    deadline: Deadline,
+    objective: str = "total_actions",
+    kicks: int = 1000,
+    seed: int = 0,
+    prove: bool = True,
+) -> tuple[list[Walk], int | None, dict]:
+    """The improved walks, the bound the exact stage proved (None when it did not run), and the
+    plan's details (starting planner, rounds, longest routes, kicks, the exact stage).
 
     The improved routes are flown and compared, by ``objective``, with every starting plan as
-    flown: the best of them is returned (``details["kept"]`` names it)."""
+    flown: the best of them is returned (``details["kept"]`` names it; ``exact`` when the exact
+    stage found a better plan still)."""
     # the strongest start at scale first: on 256x256 with 100 UAVs each takes 15-30 s
     starts: dict[str, list[Walk]] = {}
     for name, planner in (("stc", stc), ("boustrophedon", boustrophedon), ("greedy", greedy)):
@@ -274,4 +382,28 @@ def improve(
         "kicks": done,
         "kicks_improving": kept_kicks,
     }
-    return flown[kept], details
+    walks, bound, details["exact"] = flown[kept], None, "off"
+    if prove:
+        walks, bound, details["exact"] = _exact_stage(grid, objective, deadline, walks)
+    if walks is not flown[kept]:
+        details["kept"] = "exact"
+    return walks, bound, details
+
+
+def _exact_stage(
+    grid: Grid, objective: str, deadline: Deadline, walks: list[Walk]
+) -> tuple[list[Walk], int | None, str]:
+    """The exact stage of the module docstring: the plan, the proven bound (None when the stage
+    did not run) and what it did: ``optimal``, ``bound`` (stopped before the plan's value),
+    ``no time left``, ``model too large`` or ``no OR-Tools``."""
+    try:
+        exact._cp_model()
+    except UavswarmError:
+        return walks, None, "no OR-Tools"
+    low = Bounds(grid).lower_bound(objective)
+    if exact.model_booleans(grid, objective, low) > exact.MAX_MODEL_BOOLEANS:
+        return walks, None, "model too large"
+    if deadline.passed():
+        return walks, None, "no time left"
+    found, low = exact.deepen(grid, objective, deadline, walks, low)
+    return found, low, "optimal" if _value(grid, found, objective) <= low else "bound"

@@ -72,19 +72,33 @@ def optimal(grid: Grid, objective: str, deadline: Deadline, workers: int = 1) ->
         UavswarmError: OR-Tools is missing, or even the smallest model would pass
             ``MAX_MODEL_BOOLEANS`` (the map is too large for the exact search).
     """
-    cp_model = _cp_model()
-    n = grid.n_uavs
+    _cp_model()
     low = Bounds(grid).lower_bound(objective)
     smallest = model_booleans(grid, objective, low)
     if smallest > MAX_MODEL_BOOLEANS:
         raise UavswarmError(
-            f"planner 'optimal': map {grid.layout.name!r} ({len(grid):,} free cells, {n} UAV(s)) is too large "
-            f"for the exact search: its smallest CP-SAT model for {objective} has {smallest:,} Booleans (one per "
-            f"cell a UAV can be on at each of its moves), over the limit of {MAX_MODEL_BOOLEANS:,} (an open map "
+            f"planner 'optimal': map {grid.layout.name!r} ({len(grid):,} free cells, {grid.n_uavs} UAV(s)) is too "
+            f"large for the exact search: its smallest CP-SAT model for {objective} has {smallest:,} Booleans (one "
+            f"per cell a UAV can be on at each of its moves), over the limit of {MAX_MODEL_BOOLEANS:,} (an open map "
             "of about 1,400 free cells; fewer for sum_of_lengths): "
             "use planner=improve, stc, greedy, partition or boustrophedon"
         )
-    best = _heuristic_plan(grid, objective, deadline)
+    return deepen(grid, objective, deadline, _heuristic_plan(grid, objective, deadline), low, workers)
+
+
+def deepen(
+    grid: Grid, objective: str, deadline: Deadline, best: list[Walk], low: int, workers: int = 1
+) -> tuple[list[Walk], int]:
+    """The iterative deepening of the module docstring, from the proven bound ``low`` up to the
+    value of the plan ``best``: the best plan found (``best`` unless a probe beats it) and the
+    bound proven when it stops (at the plan's value, the deadline, or a probe past
+    ``MAX_MODEL_BOOLEANS``). ``planner=improve`` calls it on its own plan (its exact stage).
+
+    Raises:
+        UavswarmError: OR-Tools is missing.
+    """
+    cp_model = _cp_model()
+    n = grid.n_uavs
     best_value = _value(grid, best, objective)
     try:
         while low < best_value:
