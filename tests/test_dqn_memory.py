@@ -98,6 +98,19 @@ def test_return_bound_only_after_coverage_and_terminal_for_all_that_acted():
     assert all(math.isinf(b) and b < 0 for b in truncated["return_bound"][:, 0].tolist())
 
 
+def test_an_episode_in_which_a_local_uav_never_acts_leaves_its_memory_as_it_was():
+    mem = memories(n=2, envs=1)
+    # UAV 0 covers the map in the first cycle, before UAV 1's turn
+    first = cycle_data(2, 2, 0, 0.0, acted=torch.tensor([[True, False], [True, False]]),
+                       terminated=torch.tensor([[True], [True]]))  # fmt: skip
+    mem.write(first)
+    mem.close(torch.tensor([True, True]), torch.tensor([True, True]))
+    assert [len(b) for b in mem.buffers[0]] == [1, 0] and [len(b) for b in mem.buffers[1]] == [1, 0]
+    assert mem.smallest() == 0 and stored(mem, 0, 0)["next", "terminated"].item()
+    _, have = mem.sample_best(3)
+    assert have.tolist() == [True, False, True, False]  # UAV 1's share of the best episode is empty
+
+
 def test_team_reward_sums_the_swarm():
     mem = memories(n=2, envs=1, team=True)
     data = cycle_data(2, 2, 0, 0.0)

@@ -147,7 +147,8 @@ class EpisodeMemories:
             else:
                 per_memory = [episode[:, i][acted[:, i]] for i in range(self.n_uavs)]
             for m, rows in enumerate(per_memory):
-                self.buffers[s][m].extend(rows)
+                if len(rows):  # a UAV that never acted (the others covered the map first) brings none
+                    self.buffers[s][m].extend(rows)
             total = int(acted.sum())
             if bool(covered[b]) and (self.best_total[s] is None or total < self.best_total[s]):
                 self.best_total[s] = total
