@@ -110,6 +110,31 @@ def test_every_plan_replays_in_the_environment_to_its_figures(planner, name, n):
     assert_replays(plan)
 
 
+def size_class_cases():
+    """(planner, size, UAVs) on the scale benchmark's maps of 16x16 to 64x64: every planner but
+    the policy (its own tests) on each, the slower 64x64 plans marked slow."""
+    params = []
+    for size, n in ((16, 3), (32, 8), (64, 16)):
+        for planner in ("optimal", "greedy", "partition", "boustrophedon", "stc", "darp", "improve"):
+            if planner == "optimal" and size > 16:
+                continue  # past 16x16 optimal only returns its heuristic plan within the limit
+            marks = [needs_ortools] if planner == "optimal" else []
+            if size == 64 and planner not in ("stc", "improve"):
+                marks.append(pytest.mark.slow)
+            params.append(pytest.param(planner, size, n, marks=marks))
+    return params
+
+
+@pytest.mark.parametrize(("planner", "size", "n"), size_class_cases())
+def test_every_planner_replays_to_its_figures_on_every_size_class(planner, size, n):
+    from uavswarm.planners.scale import scale_map
+
+    options = {"kicks": 20} if planner == "improve" else {}
+    plan = make_plan(scale_map(size, n), planner, time_limit=8, **options)
+    assert plan.covered and plan.bound <= plan.total_actions
+    assert_replays(plan)
+
+
 @needs_ortools
 @pytest.mark.parametrize(("name", "n"), optimal_cases())
 def test_optimum_is_proven_and_no_heuristic_beats_it(name, n):
