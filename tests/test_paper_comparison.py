@@ -328,3 +328,23 @@ def test_a_sweep_of_other_models_has_no_paper_section(tmp_path):
 
 def test_the_published_table_is_found_from_the_package():
     assert published.PAPER_TABLE == ROOT / "docs" / "paper_table.csv"
+
+
+def test_the_rank_correlation_within_each_map_is_spearman_over_its_configurations():
+    from uavswarm.analysis.paper import within_maps
+
+    def record(m, paper, repro):
+        return {"map": m, "paper_mean": paper, "repro_mean": repro, "within_20": False}
+
+    records = [record("5x5", p, r) for p, r in ((1, 4), (2, 3), (3, 2), (4, 1.5))]
+    records += [record("6x6", p, r) for p, r in ((10, 10), (20, 30), (30, 25), (40, 50))]
+    records += [record("7x7", 5, 6), record("7x7", 6, ""), record("8x8", 1, "")]
+    found = dict(within_maps(records))
+    assert list(found) == ["5x5", "6x6", "7x7"]  # 8x8: no reproduction mean
+    for name in ("5x5", "6x6"):
+        mine = [r for r in records if r["map"] == name]
+        rho = sps.spearmanr([r["paper_mean"] for r in mine], [r["repro_mean"] for r in mine])
+        assert found[name].statistic == pytest.approx(rho.statistic)
+        assert found[name].p_value == pytest.approx(rho.pvalue)
+    assert found["5x5"].statistic == pytest.approx(-1.0)  # the reverse order
+    assert found["7x7"].p_value is None and "at least 3 pairs" in found["7x7"].note

@@ -93,7 +93,7 @@ def test_publish_copies_the_reports_and_fills_every_readme_block(sweeps):
     assert "1 of 1 cells within 20%" in text and "| (a) More UAVs need fewer total actions | partly |" in text
     assert "| 5x5 | 50.0 ± 1.0 |" in text and "| 100 | best |" in text and "Readings:" not in text
     assert "*5x5, 2 UAVs, global, proposed (paper: 86.6 ± 34.6)*\n\n| Variant" in text
-    assert "the paper grid has 0 of 50 (0 jobs, 0.0 hours" in text  # no results.json in these sweeps
+    assert "the paper grid has 0 of its 50 jobs (0.0 hours of job time" in text  # no results.json in these sweeps
     publish(paper, budget, ablation, dest, readme)
     assert readme.read_text() == text  # publishing again changes nothing
 

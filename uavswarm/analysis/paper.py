@@ -219,6 +219,17 @@ def agreement(records: Sequence[dict]) -> Agreement:
     return Agreement(len(both), sum(bool(r["within_20"]) for r in both), rank)
 
 
+def within_maps(records: Sequence[dict]) -> list[tuple[str, TestResult]]:
+    """Per map with cells on both sides, Spearman's rank correlation of the paper's and the
+    reproduction's means over that map's configurations."""
+    maps = dict.fromkeys(r["map"] for r in records if r["repro_mean"] != "")
+    return [(name, agreement([r for r in records if r["map"] == name]).rank) for name in maps]
+
+
+def _rank_text(rank: TestResult) -> str:
+    return rank.note if rank.p_value is None else f"rho = {rank.statistic:.2f} (p = {rank.p_value:.2g})"
+
+
 def _mode_name(key: JobKey) -> str:
     return BASELINE if key.uavs == 1 else key.mode
 
@@ -264,6 +275,11 @@ def comparison_section(records: Sequence[dict], label: str) -> list[str]:
         rank = a.rank.note if a.rank.p_value is None else f"rho = {a.rank.statistic:.2f} (p = {a.rank.p_value:.3g})"
         rho = f"Spearman's rank correlation of the means over the {a.cells} cells with both: {rank}."
         out += [rho, f"{a.within} of {a.cells} cells within {AGREE:.0%} of the paper's mean."]
+        per_map = [f"{name} {_rank_text(rank)}" for name, rank in within_maps(records)]
+        if per_map:
+            # over many maps both sides grow with the map: the ranking within a map is the finer test
+            lead = "Spearman's rank correlation within each map (its configurations with both): "
+            out.append(lead + "; ".join(per_map) + ".")
     missing = [r for r in records if not r["present"]]
     if missing:
         names = ", ".join(JobKey(r["map"], r["uavs"], r["mode"], r["model"]).label for r in missing)

@@ -92,10 +92,9 @@ def status_line(paper_dir: Path, budget_dir: Path, ablation_dir: Path) -> str:
             seconds += read_timing(run.path)["train_seconds"]
     budget = len(scan(budget_dir).runs)
     ablation = len(scan(ablation_dir).runs)
-    rows = "all of them" if len(done) == len(grid) else f"{len(done)} of {len(grid)}"
     return (
-        f"As of this commit: the paper grid has {rows} ({len(done)} jobs, {seconds / 3600:.1f} hours of job time "
-        f"by their `timing.json`; a resumed job counts only its last process), the budget experiment "
+        f"As of this commit: the paper grid has {len(done)} of its {len(grid)} jobs ({seconds / 3600:.1f} hours of "
+        "job time by their `timing.json`; a resumed job counts only its last process), the budget experiment "
         f"{budget} jobs, the ablation {ablation}."
     )
 
