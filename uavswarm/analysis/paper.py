@@ -226,8 +226,8 @@ def within_maps(records: Sequence[dict]) -> list[tuple[str, TestResult]]:
     return [(name, agreement([r for r in records if r["map"] == name]).rank) for name in maps]
 
 
-def _rank_text(rank: TestResult) -> str:
-    return rank.note if rank.p_value is None else f"rho = {rank.statistic:.2f} (p = {rank.p_value:.2g})"
+def _rank_text(rank: TestResult, p_format: str) -> str:
+    return rank.note if rank.p_value is None else f"rho = {rank.statistic:.2f} (p = {rank.p_value:{p_format}})"
 
 
 def _mode_name(key: JobKey) -> str:
@@ -272,10 +272,10 @@ def comparison_section(records: Sequence[dict], label: str) -> list[str]:
     a = agreement(records)
     out.append("")
     if a.cells:
-        rank = a.rank.note if a.rank.p_value is None else f"rho = {a.rank.statistic:.2f} (p = {a.rank.p_value:.3g})"
+        rank = _rank_text(a.rank, ".3g")
         rho = f"Spearman's rank correlation of the means over the {a.cells} cells with both: {rank}."
         out += [rho, f"{a.within} of {a.cells} cells within {AGREE:.0%} of the paper's mean."]
-        per_map = [f"{name} {_rank_text(rank)}" for name, rank in within_maps(records)]
+        per_map = [f"{name} {_rank_text(rank, '.2g')}" for name, rank in within_maps(records)]
         if per_map:
             # over many maps both sides grow with the map: the ranking within a map is the finer test
             lead = "Spearman's rank correlation within each map (its configurations with both): "

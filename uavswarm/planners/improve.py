@@ -304,7 +304,7 @@ def improve(
     seed: int = 0,
     prove: bool = True,
 ) -> tuple[list[Walk], int | None, dict]:
-    """The improved walks, the bound the exact stage proved (None when it did not run), and the
+    """The improved walks, the bound the exact stage proved (None with ``prove=False``), and the
     plan's details (starting planner, rounds, longest routes, kicks, the exact stage).
 
     The improved routes are flown and compared, by ``objective``, with every starting plan as
@@ -390,20 +390,19 @@ def improve(
     return walks, bound, details
 
 
-def _exact_stage(
-    grid: Grid, objective: str, deadline: Deadline, walks: list[Walk]
-) -> tuple[list[Walk], int | None, str]:
-    """The exact stage of the module docstring: the plan, the proven bound (None when the stage
-    did not run) and what it did: ``optimal``, ``bound`` (stopped before the plan's value),
-    ``no time left``, ``model too large`` or ``no OR-Tools``."""
+def _exact_stage(grid: Grid, objective: str, deadline: Deadline, walks: list[Walk]) -> tuple[list[Walk], int, str]:
+    """The exact stage of the module docstring: the plan, the proven bound (the combinatorial one
+    of :mod:`uavswarm.planners.bounds` when the stage did not run, so that ``make_plan`` need not
+    compute it again) and what it did: ``optimal``, ``bound`` (stopped before the plan's value),
+    ``no OR-Tools``, ``no time left`` or ``model too large``."""
+    low = Bounds(grid).lower_bound(objective)
     try:
         exact._cp_model()
     except UavswarmError:
-        return walks, None, "no OR-Tools"
-    low = Bounds(grid).lower_bound(objective)
+        return walks, low, "no OR-Tools"
+    if deadline.passed():  # before the model's count, which costs a search per UAV on large maps
+        return walks, low, "no time left"
     if exact.model_booleans(grid, objective, low) > exact.MAX_MODEL_BOOLEANS:
-        return walks, None, "model too large"
-    if deadline.passed():
-        return walks, None, "no time left"
+        return walks, low, "model too large"
     found, low = exact.deepen(grid, objective, deadline, walks, low)
     return found, low, "optimal" if _value(grid, found, objective) <= low else "bound"
