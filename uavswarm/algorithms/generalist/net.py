@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import torch
 from torch import nn
+from torch.nn import functional
 
 from uavswarm.task.turns import N_MOVES, N_PLANES, N_SCALARS
 
@@ -38,11 +39,20 @@ class WindowQNet(nn.Module):
         )
         flat = channels * ((k - 3) // 2 + 1) ** 2
         self.head = nn.Sequential(nn.Linear(flat + N_SCALARS, hidden), nn.ReLU(), nn.Linear(hidden, N_MOVES))
+        # the weighted layers, for forward (a plain tuple: not registered twice in the state dict)
+        self.layers = (self.conv[0], self.conv[2], self.conv[4], self.head[0], self.head[2])
 
     def forward(self, observation: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+        # the layers' functional forms: the same operations as calling the modules, at half the
+        # per-call cost, which is most of a one-window forward pass (a plan's greedy flight)
+        c1, c2, c3, h1, h2 = self.layers
         lead = observation.shape[:-3]
-        x = self.conv(observation.reshape(-1, *observation.shape[-3:]))
-        q = self.head(torch.cat([x, scalars.reshape(-1, scalars.shape[-1])], dim=-1))
+        x = observation.reshape(-1, *observation.shape[-3:])
+        x = torch.relu(functional.conv2d(x, c1.weight, c1.bias, padding=1))
+        x = torch.relu(functional.conv2d(x, c2.weight, c2.bias, padding=1))
+        x = torch.relu(functional.conv2d(x, c3.weight, c3.bias, stride=2)).flatten(1)
+        x = torch.cat([x, scalars.reshape(-1, scalars.shape[-1])], dim=-1)
+        q = functional.linear(torch.relu(functional.linear(x, h1.weight, h1.bias)), h2.weight, h2.bias)
         return q.reshape(*lead, N_MOVES)
 
     def settings(self) -> dict:

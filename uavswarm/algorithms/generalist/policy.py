@@ -1,13 +1,15 @@
 """Flying the generalist: saved weights in, one UAV action at a time, out come the action sequences.
 
 :func:`fly_policy` runs ``B`` rollouts of one map side by side in a
-:class:`~uavswarm.task.turns.TurnCoverageEnv`: greedy over the Q-values of the valid moves
-(``temperature=0``), or drawn from their softmax at a temperature, one per flight (the plan-time
-search). The
-fallback: a UAV that has flown ``stall`` actions without covering a cell is flown, until it
-covers one, along a shortest path to the nearest uncovered cell
-(:meth:`~uavswarm.task.turns.TurnCoverageEnv.shortest_moves`); such actions are counted. Every
-rollout therefore covers the map: a fallback move shortens the way to an uncovered cell.
+:class:`~uavswarm.task.turns.TurnCoverageEnv` (a single greedy flight of a map up to
+:data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` free cells flies, with the same
+observations and so the same actions, in :mod:`~uavswarm.algorithms.generalist.flight`):
+greedy over the Q-values of the valid moves (``temperature=0``), or drawn from their softmax at
+a temperature, one per flight (the plan-time search). The fallback: a UAV that has flown
+``stall`` actions without covering a cell is flown, until it covers one, along a shortest path
+to the nearest uncovered cell (:meth:`~uavswarm.task.turns.TurnCoverageEnv.shortest_moves`);
+such actions are counted. Every rollout therefore covers the map: a fallback move shortens the
+way to an uncovered cell.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 
 import torch
 
+from uavswarm.algorithms.generalist import flight
 from uavswarm.errors import UavswarmError
 from uavswarm.task.maps import Map
 from uavswarm.task.turns import TurnCoverageEnv
@@ -61,6 +64,12 @@ def fly_policy(
     # between two newly covered cells each UAV flies at most ``stall`` actions before the
     # fallback takes it over and then at most ``free`` to an uncovered cell: a bound, never reached
     budget = layout.free_cells * n * (stall + layout.free_cells) + 1
+    greedy = not torch.is_tensor(temperature) and temperature == 0
+    if rollouts == 1 and greedy and deadline is None and layout.free_cells <= flight.MAX_FREE_CELLS:
+        flown = flight.fly_greedy(net, layout, stall, budget)
+        if flown is None:
+            raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
+        return [Rollout(*flown)]
     env = TurnCoverageEnv(
         lambda k: layout,
         rollouts,

@@ -1,0 +1,84 @@
+"""The generalist's fast greedy flight (``algorithms/generalist/flight.py``) against the
+environment it stands in for: the same observations at every step, the same flights."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+import torch
+
+from uavswarm.algorithms.generalist import flight
+from uavswarm.algorithms.generalist.net import WindowQNet
+from uavswarm.algorithms.generalist.policy import fly_policy
+from uavswarm.task.generator import MapSpec, generate_map
+from uavswarm.task.maps import load_map, make_map
+from uavswarm.task.turns import TurnCoverageEnv
+
+# two rooms joined by nothing, each with its own UAV: paths between them do not exist
+TWO_ROOMS = make_map("two-rooms", ["....#....", "....#....", "..#.#.#..", "....#...."], 2, [[0, 0], [3, 8]])
+
+
+def maps():
+    return [
+        load_map("9x9", 3),
+        load_map("5x5", 1),
+        TWO_ROOMS,
+        generate_map(MapSpec(12, 15, 0.25, "walls", "spread", 4, seed=3)),
+        generate_map(MapSpec(14, 14, 0.2, "blocks", "corner", 6, seed=1)),
+    ]
+
+
+@pytest.mark.parametrize("layout", maps(), ids=lambda m: m.name)
+def test_every_observation_equals_the_environments(layout):
+    """Moves towards the nearest uncovered cell, random valid moves and now and then an invalid
+    one, until the map is covered; after each, both give the same window, scalars, valid moves
+    and fallback move, value for value."""
+    env = TurnCoverageEnv(lambda k: layout, 1, layout.height, layout.width, len(layout.starts), radius=5)
+    td = env.reset()
+    fast = flight.WindowFlight(layout, 5)
+    rng = random.Random(0)
+    for _ in range(10 * layout.free_cells):
+        window, scalars, valid = fast.observe()
+        assert np.array_equal(window, td["observation"][0].numpy())
+        assert np.array_equal(scalars, td["scalars"][0].numpy())
+        assert np.array_equal(valid, td["action_mask"][0].numpy())
+        assert fast.shortest_move() == int(env.shortest_moves()[0])
+        draw = rng.random()
+        if draw < 0.05:
+            action = rng.randrange(4)
+        elif draw < 0.4:
+            action = rng.choice(np.flatnonzero(valid).tolist())
+        else:
+            action = fast.shortest_move()
+        done = fast.step(action)
+        td = env.step(td.set("action", torch.tensor([action])))["next"]
+        assert done == bool(td["terminated"][0, 0]) and fast.actions == int(td["total_actions"][0, 0])
+        assert fast.streak.tolist() == env.streak[0, : fast.n].tolist()
+        if done:
+            break
+    assert done, "random moves did not cover the map"
+
+
+def test_all_pairs_equals_bfs_and_marks_what_no_path_joins():
+    dist, index = flight.all_pairs(np.array([[c == "." for c in row] for row in TWO_ROOMS.grid]))
+    W = TWO_ROOMS.width
+    assert dist[index[0], index[3 * W + 3]] == 6  # round the obstacle at (2, 2)
+    assert dist[index[0], index[8]] == flight.FAR  # the other room
+    assert dist[index[3 * W + 8], index[5]] == 6 and (np.diag(dist) == 0).all()
+    assert (dist == dist.T).all()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_fast_flight_is_the_environments_flight(monkeypatch, seed):
+    """fly_policy's greedy flight, with and without the environment, on maps where an untrained
+    network stalls (so the fallback flies too) and where it does not."""
+    torch.manual_seed(seed)
+    net = WindowQNet(5, 8, 32).eval()
+    cases = [load_map("8x8", 2), generate_map(MapSpec(10, 12, 0.2, "mixed", "corner", 4, seed=seed)), TWO_ROOMS]
+    fast = [fly_policy(net, layout)[0] for layout in cases]
+    monkeypatch.setattr(flight, "MAX_FREE_CELLS", 0)  # every map flies in the environment
+    slow = [fly_policy(net, layout)[0] for layout in cases]
+    assert fast == slow
+    assert any(f.fallback_moves > 0 for f in fast)

@@ -1,0 +1,222 @@
+"""One greedy flight of the generalist without the environment: the same observations, faster.
+
+:class:`~uavswarm.task.turns.TurnCoverageEnv` recomputes four whole-map distance fields (one
+breadth-first search each) and seven whole-map planes at every action, for a batch of replicas,
+through a TensorDict step. A single flight needs none of that: the network reads only the
+``(2r+1) x (2r+1)`` window around the acting UAV and five scalars. :class:`WindowFlight`
+computes the all-pairs path lengths of the map's free cells once (SciPy's compiled BFS from
+every cell), then per action takes the distance fields on the window's cells alone as minima
+over rows of that matrix, in NumPy. Its observations are the environment's, value for value
+(float32, same operations; ``tests/test_generalist_flight.py`` compares them at every step), so
+the flight is the environment's greedy flight, action for action.
+
+The matrix holds ``free_cells**2`` int16 entries; maps above :data:`MAX_FREE_CELLS` free cells
+(32 MiB) fly in the environment instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import shortest_path
+
+from uavswarm.task.maps import MOVES, Map
+from uavswarm.task.turns import N_MOVES, N_PLANES
+
+MAX_FREE_CELLS = 4096
+# "no path" in the int16 distance matrix. The environment's UNREACHABLE (1e6) only ever enters
+# its observation through differences clipped to the window's radius, and through scalars that
+# test for it, and a path on a map of at most MAX_FREE_CELLS cells is shorter than FAR - radius,
+# so FAR gives the same observation.
+FAR = 32767
+
+
+def all_pairs(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Path lengths ``[F, F]`` (int16, :data:`FAR` where unreachable) between the ``F`` free cells of
+    ``free`` ``[H, W]``, and the free-cell index of every cell (``-1`` on obstacles)."""
+    H, W = free.shape
+    index = np.full(H * W, -1, dtype=np.int64)
+    cells = np.flatnonzero(free)
+    index[cells] = np.arange(cells.size)
+    grid = index.reshape(H, W)
+    pairs = []
+    for a, b in ((grid[:-1, :], grid[1:, :]), (grid[:, :-1], grid[:, 1:])):
+        both = (a >= 0) & (b >= 0)
+        pairs.append((a[both], b[both]))
+    rows = np.concatenate([p[0] for p in pairs])
+    cols = np.concatenate([p[1] for p in pairs])
+    graph = coo_matrix((np.ones(rows.size), (rows, cols)), shape=(cells.size, cells.size)).tocsr()
+    dist = shortest_path(graph, directed=False, unweighted=True)
+    dist[~np.isfinite(dist)] = FAR
+    return dist.astype(np.int16), index
+
+
+class WindowFlight:
+    """The state of one flight over ``layout`` and the observation of its acting UAV.
+
+    ``observe()`` gives what :class:`~uavswarm.task.turns.TurnCoverageEnv` gives a replica
+    holding this map (unpadded): the window ``[7, K, K]``, the scalars ``[5]`` and the valid
+    moves ``[4]``; :meth:`shortest_move` the fallback's move; ``step(action)`` moves the acting
+    UAV as the environment does.
+    """
+
+    def __init__(self, layout: Map, radius: int):
+        H, W, r = layout.height, layout.width, radius
+        self.H, self.W, self.r, self.n = H, W, r, len(layout.starts)
+        self.free = np.array([[c == "." for c in row] for row in layout.grid], dtype=bool).reshape(-1)
+        dist, self.index = all_pairs(self.free.reshape(H, W))
+        self.dist = dist
+        self.pos = np.array([row * W + col for row, col in layout.starts], dtype=np.int64)
+        self.uncovered = self.free[self.free].copy()  # by free-cell index
+        self.uncovered[self.index[self.pos]] = False
+        self.free_cells = int(self.free.sum())
+        self.left = int(self.uncovered.sum())
+        self.turn, self.actions = 0, 0
+        self.streak = np.zeros(self.n, dtype=np.int64)
+        self.others = [np.array([k for k in range(self.n) if k != u], dtype=np.int64) for u in range(self.n)]
+        moves = np.array(MOVES[:N_MOVES], dtype=np.int64)
+        self.offset = moves[:, 0] * W + moves[:, 1]
+        cell_row, cell_col = np.divmod(np.arange(H * W)[:, None], W)
+        row, col = cell_row + moves[:, 0], cell_col + moves[:, 1]
+        inside = (row >= 0) & (row < H) & (col >= 0) & (col < W)
+        self.valid = inside & self.free[np.clip(row, 0, H - 1) * W + np.clip(col, 0, W - 1)]  # [HW, 4]
+        # every cell's window, row-major as the environment's: on the map? which cell?
+        k = np.arange(-r, r + 1)
+        wr, wc = cell_row + np.repeat(k, 2 * r + 1), cell_col + np.tile(k, 2 * r + 1)
+        inside = (wr >= 0) & (wr < H) & (wc >= 0) & (wc < W)  # [HW, K*K]
+        self.win_flat = np.where(inside, wr * W + wc, 0)
+        self.win_on_free = inside & self.free[self.win_flat]
+        # what the window shows of the map alone: off the map and on obstacles, free 0 and
+        # relative distances 1 (the environment's padding), the rest filled in per action
+        self.templates = np.zeros((H * W, N_PLANES, inside.shape[1]), dtype=np.float32)
+        self.templates[:, 4:6] = 1.0
+        self.templates[:, 0] = self.win_on_free
+        self._windows: dict[int, tuple] = {}
+        self._near: np.ndarray | None = None
+
+    def _window(self, here: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The window's free cells around ``here`` (a mask and their free-cell indices) and the
+        UAV's valid neighbours (cached: the map is fixed)."""
+        if here not in self._windows:
+            on_free = self.win_on_free[here]
+            neighbours = self.index[here + self.offset[self.valid[here]]]
+            self._windows[here] = (on_free, self.index[self.win_flat[here][on_free]], neighbours)
+        return self._windows[here]
+
+    # ------------------------------------------------------------------ dynamics
+    def valid_moves(self) -> np.ndarray:
+        """``[4]``: the acting UAV's moves that stay on a free cell."""
+        return self.valid[self.pos[self.turn]]
+
+    def step(self, action: int) -> bool:
+        """Move the acting UAV (an invalid move stays); true when the map is covered."""
+        u, here = self.turn, self.pos[self.turn]
+        there = here + self.offset[action] if self.valid[here, action] else here
+        self.pos[u] = there
+        cell = self.index[there]
+        new = bool(self.uncovered[cell])
+        self.uncovered[cell] = False
+        self.left -= int(new)
+        self.actions += 1
+        self.streak[u] = 0 if new else self.streak[u] + 1
+        self.turn = (self.turn + 1) % self.n
+        self._near = None
+        return self.left == 0
+
+    def shortest_move(self) -> int:
+        """The first valid move along a shortest path to the nearest uncovered cell (the
+        environment's ``shortest_moves()``); :meth:`observe` must have been called."""
+        assert self._near is not None
+        return int(np.argmin(self._near))
+
+    # ------------------------------------------------------------------ observation
+    def _field(self, rows: np.ndarray, sources: np.ndarray, d_self: np.ndarray, reach: int) -> np.ndarray:
+        """Path length from each query cell to the nearest of ``sources`` (free-cell indices),
+        given ``rows``, the queries' rows of the distance matrix (the window's cells, the acting
+        UAV's own last).
+
+        A source ``s`` nearest to a query ``x`` has ``|here, s| <= |here, x| + |x, s| <= 2 reach
+        + d``, where ``d`` is the UAV's own distance to the sources and ``reach`` the farthest
+        query from it, so the sources beyond are left out of the minimum."""
+        if sources.size == 0:
+            return np.full(rows.shape[0], FAR, dtype=np.int16)
+        to_sources = d_self[sources]
+        bound = int(to_sources.min()) + 2 * reach  # in Python: FAR + anything overflows int16
+        return rows[:, sources[to_sources <= bound]].min(axis=1)
+
+    def observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The acting UAV's window ``[7, K, K]``, scalars ``[5]`` and valid moves ``[4]``."""
+        W, r, n, u = self.W, self.r, self.n, self.turn
+        here = int(self.pos[u])
+        me = self.index[here]
+        others = self.pos[self.others[u]]
+        d_self = self.dist[me]  # [F], by free-cell index
+        d_others = self.dist[self.index[others]].min(axis=0) if others.size else np.full_like(d_self, FAR)
+        mine = d_self <= d_others
+        uncovered = np.flatnonzero(self.uncovered)
+        mine_uncovered = mine[uncovered]
+        share_cells = uncovered[mine_uncovered] if mine_uncovered.any() else uncovered
+
+        on_free, targets, neighbours = self._window(here)
+        nt = targets.size
+        reach = int(d_self[targets].max())  # the window's neighbours and the UAV's own cell are among them
+        rows = self.dist[np.concatenate([targets, neighbours, [me]])]
+        d_unc = self._field(rows, uncovered, d_self, reach).astype(np.float32)
+        d_share = self._field(rows, share_cells, d_self, reach).astype(np.float32)
+        d_unc_here, d_share_here = d_unc[-1], d_share[-1]
+        near = np.full(N_MOVES, np.inf)
+        near[self.valid[here]] = d_unc[nt:-1]
+        self._near = near
+
+        planes = self.templates[here].copy()
+        planes[1, on_free] = self.uncovered[targets]
+        hr, hc = divmod(here, W)
+        for cell in others.tolist():  # plane 2: the other UAVs in the window
+            dr, dc = cell // W - hr, cell % W - hc
+            if abs(dr) <= r and abs(dc) <= r:
+                planes[2, (dr + r) * (2 * r + 1) + dc + r] += 1.0
+        planes[3, on_free] = mine[targets]
+        relative = np.empty((3, nt), dtype=np.float32)
+        np.subtract(d_unc[:nt], d_unc_here, out=relative[0])
+        np.subtract(d_share[:nt], d_share_here, out=relative[1])
+        np.subtract(d_others[targets], d_self[targets], out=relative[2], casting="unsafe")
+        rf = np.float32(r)
+        np.minimum(np.maximum(relative, -rf, out=relative), rf, out=relative)
+        planes[4:7, on_free] = relative / rf
+
+        # the environment's scalars, in float32: both sides of each division are
+        # float32-exact integers, so float32 division gives the same value
+        n_unc = uncovered.size
+        scalars = np.array(
+            [
+                min(0.0 if d_unc_here >= FAR else d_unc_here, 64.0),
+                min(0.0 if d_share_here >= FAR else d_share_here, 64.0),
+                n_unc,
+                int(mine_uncovered.sum()),
+                n,
+            ],
+            dtype=np.float32,
+        ) / np.array([16.0, 16.0, self.free_cells, max(n_unc, 1), 8.0], dtype=np.float32)
+        return planes.reshape(N_PLANES, 2 * r + 1, 2 * r + 1), scalars, self.valid[here]
+
+
+def fly_greedy(net: torch.nn.Module, layout: Map, stall: int, budget: int) -> tuple[list[int], int] | None:
+    """The greedy flight of ``net`` over ``layout`` with the fallback after ``stall`` actions
+    without a new cell: its actions and fallback moves, or ``None`` when ``budget`` actions do
+    not cover the map."""
+    flight = WindowFlight(layout, net.radius)
+    actions: list[int] = []
+    fallback = 0
+    with torch.inference_mode():
+        for _ in range(budget):
+            window, scalars, valid = flight.observe()
+            q = net(torch.from_numpy(window)[None], torch.from_numpy(scalars)[None])[0].numpy()
+            action = int(np.argmax(np.where(valid, q, -np.inf)))  # the first best, as torch's argmax
+            if flight.streak[flight.turn] >= stall:
+                action = flight.shortest_move()
+                fallback += 1
+            actions.append(action)
+            if flight.step(action):
+                return actions, fallback
+    return None
