@@ -11,9 +11,10 @@ import torch
 
 from uavswarm.algorithms.generalist import flight
 from uavswarm.algorithms.generalist.net import WindowQNet
-from uavswarm.algorithms.generalist.policy import fly_policy
+from uavswarm.algorithms.generalist.policy import flight_budget, fly_policy
 from uavswarm.task.generator import MapSpec, generate_map
 from uavswarm.task.maps import load_map, make_map
+from uavswarm.task.replay import replay
 from uavswarm.task.turns import TurnCoverageEnv
 
 # two rooms joined by nothing, each with its own UAV: paths between them do not exist
@@ -82,3 +83,23 @@ def test_the_fast_flight_is_the_environments_flight(monkeypatch, seed):
     slow = [fly_policy(net, layout)[0] for layout in cases]
     assert fast == slow
     assert any(f.fallback_moves > 0 for f in fast)
+
+
+def test_a_flight_from_a_prefix_continues_it():
+    """Greedy from the first t actions of the greedy flight is that flight, fallback moves
+    included (an untrained network stalls, so the prefix holds some); sampled, it keeps the
+    prefix and still covers the map."""
+    torch.manual_seed(0)
+    net = WindowQNet(5, 8, 32).eval()
+    layout = load_map("8x8", 2)
+    window = flight.WindowFlight(layout, 5)
+    stall, budget = flight_budget(layout)
+    actions, fallback = flight.fly(net, window, stall, budget)
+    assert fallback > 0
+    for t in (0, 1, len(actions) // 2, len(actions) - 1):
+        assert flight.fly(net, window, stall, budget, prefix=actions[:t]) == (actions, fallback)
+    drawn = flight.fly(net, window, stall, budget, 1.0, torch.Generator().manual_seed(1), prefix=actions[:20])
+    assert drawn[0][:20] == actions[:20]
+    flown = replay(layout, [drawn[0][i::2] for i in range(2)])
+    assert flown.covered and flown.total_actions == len(drawn[0])
+    assert flight.fly(net, window, stall, budget, deadline=lambda: True) is None

@@ -2,13 +2,17 @@
 
 The greedy flight of the checkpoint's policy comes first (every valid move scored, the best
 taken; the fallback of :mod:`uavswarm.algorithms.generalist.policy` finishes any coverage the
-policy stalls on). With ``rollouts=K`` the search flies ``K`` more flights drawing each move
-from the softmax of the Q-values, flight ``i`` of a batch at temperature
-``SEARCH_TEMPERATURES[i mod 8]`` (0.05 to 1.5), in batches (:func:`search_batch`: 16 flights on
-small maps, fewer on large ones, so that a batch ends within seconds) from the stream ``seed``,
-until the ``K`` are flown or the time limit passes (flights still in the air then are dropped),
-and keeps the flight with the fewest total actions (the greedy one on ties). Given the seed and
-``K``, and a time limit that is not reached, the plan is the same on every run.
+policy stalls on). With ``rollouts=K`` the search flies ``K`` more flights drawing moves from
+the softmax of the Q-values at the temperatures ``SEARCH_TEMPERATURES`` (0.05 to 1.5), from the
+stream ``seed``, until the ``K`` are flown or the time limit passes (a flight still in the air
+then is dropped), and keeps the flight with the fewest total actions (the greedy one on ties).
+On a map of up to :data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` free cells the
+flights fly one after another and every second one keeps a random start of the best flight so
+far and draws only the rest (:func:`~uavswarm.algorithms.generalist.policy.search_alone`); on a
+larger map they fly whole, side by side in batches (:func:`search_batch`: fewer flights the
+larger the map, so that a batch ends within seconds), flight ``i`` of a batch at temperature
+``SEARCH_TEMPERATURES[i mod 8]``. Given the seed and ``K``, and a time limit that is not
+reached, the plan is the same on every run.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ def policy(
     """One walk per UAV from the policy's best flight, and what the plan's ``details`` record."""
     import torch
 
-    from uavswarm.algorithms.generalist.policy import fly_policy
+    from uavswarm.algorithms.generalist.policy import flies_alone, fly_policy, search_alone
 
     path = str(Path(checkpoint) if checkpoint else SHIPPED_CHECKPOINT)
     net = network(path)
@@ -54,7 +58,9 @@ def policy(
     greedy_total, flown = best.total_actions, 1
     generator = torch.Generator().manual_seed(seed)
     attempted = 0
-    while attempted < rollouts and not deadline.passed():
+    if flies_alone(layout):
+        best, flown = search_alone(net, layout, best, rollouts, SEARCH_TEMPERATURES, generator, deadline.passed)
+    while not flies_alone(layout) and attempted < rollouts and not deadline.passed():
         batch = min(search_batch(layout.free_cells), rollouts - attempted)
         attempted += batch
         ladder = torch.tensor([SEARCH_TEMPERATURES[i % len(SEARCH_TEMPERATURES)] for i in range(batch)])

@@ -1,20 +1,22 @@
-"""One greedy flight of the generalist without the environment: the same observations, faster.
+"""The generalist's flights without the environment: the same observations, faster.
 
 :class:`~uavswarm.task.turns.TurnCoverageEnv` recomputes four whole-map distance fields (one
 breadth-first search each) and seven whole-map planes at every action, for a batch of replicas,
 through a TensorDict step. A single flight needs none of that: the network reads only the
 ``(2r+1) x (2r+1)`` window around the acting UAV and five scalars. :class:`WindowFlight`
 computes the all-pairs path lengths of the map's free cells once (SciPy's compiled BFS from
-every cell), then per action takes the distance fields on the window's cells alone as minima
-over rows of that matrix, in NumPy. Its observations are the environment's, value for value
-(float32, same operations; ``tests/test_generalist_flight.py`` compares them at every step), so
-the flight is the environment's greedy flight, action for action.
+every cell) for all the flights of a call, then per action takes the distance fields on the
+window's cells alone as minima over rows of that matrix, in NumPy. Its observations are the
+environment's, value for value (float32, same operations; ``tests/test_generalist_flight.py``
+compares them at every step), so a greedy flight is the environment's, action for action.
 
 The matrix holds ``free_cells**2`` int16 entries; maps above :data:`MAX_FREE_CELLS` free cells
 (32 MiB) fly in the environment instead.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -67,13 +69,9 @@ class WindowFlight:
         self.free = np.array([[c == "." for c in row] for row in layout.grid], dtype=bool).reshape(-1)
         dist, self.index = all_pairs(self.free.reshape(H, W))
         self.dist = dist
-        self.pos = np.array([row * W + col for row, col in layout.starts], dtype=np.int64)
-        self.uncovered = self.free[self.free].copy()  # by free-cell index
-        self.uncovered[self.index[self.pos]] = False
+        self.starts = np.array([row * W + col for row, col in layout.starts], dtype=np.int64)
         self.free_cells = int(self.free.sum())
-        self.left = int(self.uncovered.sum())
-        self.turn, self.actions = 0, 0
-        self.streak = np.zeros(self.n, dtype=np.int64)
+        self.restart()
         self.others = [np.array([k for k in range(self.n) if k != u], dtype=np.int64) for u in range(self.n)]
         moves = np.array(MOVES[:N_MOVES], dtype=np.int64)
         self.offset = moves[:, 0] * W + moves[:, 1]
@@ -105,6 +103,16 @@ class WindowFlight:
         return self._windows[here]
 
     # ------------------------------------------------------------------ dynamics
+    def restart(self) -> None:
+        """Every UAV back on its start, only the starts covered."""
+        self.pos = self.starts.copy()
+        self.uncovered = np.ones(self.free_cells, dtype=bool)  # by free-cell index
+        self.uncovered[self.index[self.pos]] = False
+        self.left = int(self.uncovered.sum())
+        self.turn, self.actions = 0, 0
+        self.streak = np.zeros(self.n, dtype=np.int64)
+        self._near = None
+
     def valid_moves(self) -> np.ndarray:
         """``[4]``: the acting UAV's moves that stay on a free cell."""
         return self.valid[self.pos[self.turn]]
@@ -201,18 +209,41 @@ class WindowFlight:
         return planes.reshape(N_PLANES, 2 * r + 1, 2 * r + 1), scalars, self.valid[here]
 
 
-def fly_greedy(net: torch.nn.Module, layout: Map, stall: int, budget: int) -> tuple[list[int], int] | None:
-    """The greedy flight of ``net`` over ``layout`` with the fallback after ``stall`` actions
-    without a new cell: its actions and fallback moves, or ``None`` when ``budget`` actions do
-    not cover the map."""
-    flight = WindowFlight(layout, net.radius)
+def fly(
+    net: torch.nn.Module,
+    flight: WindowFlight,
+    stall: int,
+    budget: int,
+    temperature: float = 0.0,
+    generator: torch.Generator | None = None,
+    deadline: Callable[[], bool] | None = None,
+    prefix: list[int] | None = None,
+) -> tuple[list[int], int] | None:
+    """One flight of ``net`` from ``flight``'s starts (it is restarted first), beginning with
+    the actions of ``prefix`` (the start of an earlier flight, shorter than it) if given:
+    greedy (``temperature`` 0) or each move drawn from the softmax of the valid moves' Q-values
+    over ``temperature``, with the fallback after ``stall`` actions without a new cell. Its
+    actions and fallback moves, or ``None`` when ``budget`` actions do not cover the map or
+    ``deadline()`` comes true first."""
+    flight.restart()
     actions: list[int] = []
     fallback = 0
+    for action in prefix or []:  # the fallback took exactly the moves made while stalled
+        fallback += int(flight.streak[flight.turn] >= stall)
+        actions.append(action)
+        flight.step(action)
     with torch.inference_mode():
-        for _ in range(budget):
+        for _ in range(budget - len(actions)):
+            if deadline is not None and deadline():
+                return None
             window, scalars, valid = flight.observe()
             q = net(torch.from_numpy(window)[None], torch.from_numpy(scalars)[None])[0].numpy()
-            action = int(np.argmax(np.where(valid, q, -np.inf)))  # the first best, as torch's argmax
+            q = np.where(valid, q, -np.inf).astype(np.float32)
+            if temperature > 0:
+                probs = torch.softmax(torch.from_numpy(q) / temperature, -1)
+                action = int(torch.multinomial(probs, 1, generator=generator))
+            else:
+                action = int(np.argmax(q))  # the first best, as torch's argmax
             if flight.streak[flight.turn] >= stall:
                 action = flight.shortest_move()
                 fallback += 1

@@ -1,9 +1,9 @@
 """Flying the generalist: saved weights in, one UAV action at a time, out come the action sequences.
 
-:func:`fly_policy` runs ``B`` rollouts of one map side by side in a
-:class:`~uavswarm.task.turns.TurnCoverageEnv` (a single greedy flight of a map up to
-:data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` free cells flies, with the same
-observations and so the same actions, in :mod:`~uavswarm.algorithms.generalist.flight`):
+:func:`fly_policy` flies ``B`` rollouts of one map: on a map of up to
+:data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` free cells one after the other in
+:mod:`~uavswarm.algorithms.generalist.flight` (the environment's observations, computed
+faster), on a larger one side by side in a :class:`~uavswarm.task.turns.TurnCoverageEnv`;
 greedy over the Q-values of the valid moves (``temperature=0``), or drawn from their softmax at
 a temperature, one per flight (the plan-time search). The fallback: a UAV that has flown
 ``stall`` actions without covering a cell is flown, until it covers one, along a shortest path
@@ -45,6 +45,15 @@ def default_stall(layout: Map) -> int:
     return layout.height + layout.width
 
 
+def flight_budget(layout: Map, stall: int | None = None) -> tuple[int, int]:
+    """The fallback's ``stall`` (:func:`default_stall` unless given) and a flight's action
+    budget: between two newly covered cells each UAV flies at most ``stall`` actions before the
+    fallback takes it over and then at most ``free`` to an uncovered cell (a bound, never
+    reached)."""
+    stall = default_stall(layout) if stall is None else stall
+    return stall, layout.free_cells * len(layout.starts) * (stall + layout.free_cells) + 1
+
+
 def fly_policy(
     net: torch.nn.Module,
     layout: Map,
@@ -59,17 +68,10 @@ def fly_policy(
     ``deadline()`` true stops the flights still in the air: only those already complete are
     returned (so a search honours its time limit); without it every flight is flown to the end.
     """
-    stall = default_stall(layout) if stall is None else stall
+    stall, budget = flight_budget(layout, stall)
     n = len(layout.starts)
-    # between two newly covered cells each UAV flies at most ``stall`` actions before the
-    # fallback takes it over and then at most ``free`` to an uncovered cell: a bound, never reached
-    budget = layout.free_cells * n * (stall + layout.free_cells) + 1
-    greedy = not torch.is_tensor(temperature) and temperature == 0
-    if rollouts == 1 and greedy and deadline is None and layout.free_cells <= flight.MAX_FREE_CELLS:
-        flown = flight.fly_greedy(net, layout, stall, budget)
-        if flown is None:
-            raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
-        return [Rollout(*flown)]
+    if flies_alone(layout):
+        return _fly_window(net, layout, rollouts, temperature, generator, stall, budget, deadline)
     env = TurnCoverageEnv(
         lambda k: layout,
         rollouts,
@@ -107,6 +109,60 @@ def fly_policy(
     if (length < 0).any():
         raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
     return _complete(taken, length, fallback)
+
+
+def flies_alone(layout: Map) -> bool:
+    """Whether ``layout``'s flights fly one after the other without the environment."""
+    return layout.free_cells <= flight.MAX_FREE_CELLS
+
+
+def search_alone(
+    net: torch.nn.Module,
+    layout: Map,
+    best: Rollout,
+    rollouts: int,
+    temperatures: tuple[float, ...],
+    generator: torch.Generator,
+    deadline: Callable[[], bool],
+) -> tuple[Rollout, int]:
+    """``planner=policy``'s search where :func:`flies_alone`: ``rollouts`` flights after
+    ``best``, one after another. Even flights are drawn whole; odd ones keep the best flight's
+    first ``t`` actions (``t`` uniform below its length) and draw the rest. Flight ``i`` draws
+    at temperature ``temperatures[(i // 2) mod len]``. The best flight and the flights flown
+    (``best`` counted), up to ``deadline()``."""
+    window = flight.WindowFlight(layout, net.radius)
+    stall, budget = flight_budget(layout)
+    flown = 1
+    for i in range(rollouts):
+        prefix = None
+        if i % 2:
+            prefix = best.actions[: int(torch.randint(len(best.actions), (1,), generator=generator))]
+        temperature = temperatures[(i // 2) % len(temperatures)]
+        done = flight.fly(net, window, stall, budget, temperature, generator, deadline, prefix)
+        if done is None:  # the time limit (the budget is never reached)
+            break
+        flown += 1
+        if len(done[0]) < best.total_actions:
+            best = Rollout(*done)
+    return best, flown
+
+
+def _fly_window(net, layout, rollouts, temperature, generator, stall, budget, deadline) -> list[Rollout]:
+    """:func:`fly_policy`'s flights one after the other, without the environment."""
+    if torch.is_tensor(temperature):
+        temperatures = temperature.reshape(-1).expand(rollouts).tolist()
+    else:
+        temperatures = [float(temperature)] * rollouts
+    window = flight.WindowFlight(layout, net.radius)  # its distance matrix serves every flight
+    flights = []
+    for temp in temperatures:
+        flown = flight.fly(net, window, stall, budget, temp, generator, deadline)
+        if flown is None:
+            if deadline is not None and deadline():
+                break
+            raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
+        flights.append(Rollout(*flown))
+    return flights
 
 
 def _complete(taken: list[torch.Tensor], length: torch.Tensor, fallback: torch.Tensor) -> list[Rollout]:
