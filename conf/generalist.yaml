@@ -26,7 +26,7 @@ epsilon_end: 0.02       # ... to this ...
 epsilon_fraction: 0.3   # ... over this fraction of the steps
 # experience and bookkeeping
 envs: 32                # replicas stepped together, each on its own map
-steps: 80000            # training budget: collector steps (envs transitions each)
+steps: 30000            # training budget: collector steps (envs transitions each)
 eval_every: 10000       # steps between greedy flights of the validation maps (best weights kept)
 eval_maps: 0            # fly only the first eval_maps validation maps (0: all twelve)
 checkpoint_every: 5000  # steps between checkpoints (0: only at SIGINT/SIGTERM)

@@ -336,3 +336,29 @@ def test_a_deadline_drops_the_flights_still_in_the_air(checkpoint):
     assert fly_policy(net, layout, 4, 1.0, torch.Generator().manual_seed(0), deadline=lambda: True) == []
     plan = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=1000, time_limit=0.5)
     assert plan.covered and 1 <= plan.details["flights"] < 1001  # the greedy flight is always flown
+
+
+def test_the_teacher_keeps_to_the_edge_of_what_is_left():
+    """Of the moves along a shortest path into the UAV's share, the teacher takes the one onto
+    the cell with the fewest uncovered neighbours, the first in action order on ties (checked
+    against a count over the grid at every step of a flight)."""
+    layout = generate_map(MapSpec(9, 10, 0.2, "mixed", "corner", 2, seed=4))
+    env = TurnCoverageEnv(lambda k: layout, 1, 9, 10, 2)
+    td = env.reset()
+    H, W = 9, 10
+    ties_seen = 0
+    while not bool(td["terminated"][0, 0]):
+        share = env.fields()["share"].view(-1)
+        uncovered = (env.free & ~env.visited)[0]
+        here = int(env.pos[0, env.turn[0]])
+        scores = {}
+        for a, (dr, dc) in enumerate(MOVES[:4]):
+            r, c = here // W + dr, here % W + dc
+            if 0 <= r < H and 0 <= c < W and env.free[0, r, c]:
+                around = sum(bool(uncovered[r + u, c + v]) for u, v in MOVES[:4] if 0 <= r + u < H and 0 <= c + v < W)
+                scores[a] = (float(share[r * W + c]), around, a)
+        nearest = min(s[0] for s in scores.values())
+        ties_seen += sum(s[0] == nearest for s in scores.values()) > 1
+        assert int(td["teacher"][0]) == min(scores.values())[2]
+        td = env.step(td.set("action", td["teacher"]))["next"]
+    assert ties_seen > 10  # the rule was put to the test

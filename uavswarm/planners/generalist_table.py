@@ -1,14 +1,15 @@
 """The generalist beside the yardsticks on the suite: ``make generalist-table``.
 
 ``python -m uavswarm.planners.generalist_table [--split test,paper] [--checkpoint FILE]
-[--search-seconds 10] [--rollouts 256] [--baselines docs/generalist/baselines.csv]
+[--search-seconds 10] [--rollouts 100000] [--baselines docs/generalist/baselines.csv]
 [--out-dir docs/generalist]`` flies ``planner=policy`` on every case of the splits twice, its
 greedy flight (``policy``) and with the search (``policy+search``: up to ``--rollouts`` sampled
-flights within ``--search-seconds``), into ``policy.csv`` (resumable like the baselines: rows
-already there are kept), then writes ``table.md`` and ``table.csv``: per case the proven optimum
-or the best plan and proven bound, every planner's total actions and makespan (cycles), the
-seconds each took, the ratios to the optimum (or to the bound, an upper estimate of the ratio),
-and a summary against the generalist's targets. None of the maps was trained on
+flights within ``--search-seconds``, by default as many as the time allows), into
+``policy.csv`` (resumable like the baselines: rows already there are kept), then writes
+``table.md`` and ``table.csv``: per case the proven optimum or the best plan and proven bound,
+every planner's total actions and makespan (cycles), the seconds each took, the ratios to the
+optimum (or to the bound, an upper estimate of the ratio), and a summary against the
+generalist's targets. None of the maps was trained on
 (:func:`uavswarm.task.suite.held_out`).
 """
 
@@ -166,7 +167,7 @@ def markdown(rows: list[dict], checkpoint: str, search_seconds: float, rollouts:
         "| policy | policy + search | policy fallback | seconds: optimal / policy / search |"
     )
     lines = [
-        f"Policy: `{checkpoint}`; search: up to {rollouts} sampled flights in {search_seconds:g} s. "
+        f"Policy: `{checkpoint}`; search: up to {rollouts:,} sampled flights in {search_seconds:g} s. "
         "Each cell: total actions / makespan (cycles), and the ratio of total actions to the optimum "
         "(or to the proven bound, marked ≥ and ↑, when the optimum is not proven).",
         "",
@@ -199,7 +200,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--split", default="test,paper", help="comma-separated: " + ", ".join(SPLITS))
     parser.add_argument("--checkpoint", default=str(SHIPPED_CHECKPOINT))
     parser.add_argument("--search-seconds", type=float, default=10.0)
-    parser.add_argument("--rollouts", type=int, default=256)
+    parser.add_argument("--rollouts", type=int, default=100_000)
     parser.add_argument("--baselines", type=Path, default=DEFAULT_BASELINES)
     parser.add_argument("--out-dir", type=Path, default=DEFAULT_OUT_DIR)
     one_line_parser_errors(parser)

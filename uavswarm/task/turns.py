@@ -23,7 +23,8 @@ one network reads every map size:
 6. ``clamp(d_others - d_self, -r, r) / r``: how much nearer the acting UAV is than the others.
 
 ``teacher`` is the move a hand-written rule would take (a shortest path to the nearest uncovered
-cell of the acting UAV's share; :meth:`TurnCoverageEnv.shortest_moves`), which the generalist's
+cell of the acting UAV's share, onto the cell with the fewest uncovered neighbours among such
+moves; :meth:`TurnCoverageEnv.shortest_moves`), which the generalist's
 large-margin loss imitates; ``scalars``: the acting UAV's distances (overall and within its share) to uncovered cells
 over 16, the uncovered fraction, the share's fraction of it, and the swarm size over 8. The
 distances come from :func:`~uavswarm.task.fields.distance_field`, so they are path lengths
@@ -311,17 +312,29 @@ class TurnCoverageEnv(EnvBase):
         )
 
     def shortest_moves(self, field: str = "uncovered") -> torch.Tensor:
-        """``[B]``: the acting UAV's first valid move (in action order) along a shortest path to
-        the nearest source of ``field``: ``uncovered`` (any uncovered cell: the documented
-        fallback of ``planner=policy``) or ``share`` (the uncovered cells of its share: the
-        teacher the generalist imitates)."""
+        """``[B]``: a valid move of the acting UAV along a shortest path to the nearest source of
+        ``field``. ``uncovered`` (any uncovered cell: the documented fallback of
+        ``planner=policy``): the first such move in action order. ``share`` (the uncovered cells
+        of its share: the teacher the generalist imitates): of those moves, the one onto the cell
+        with the fewest uncovered neighbours, then the first, so that the UAV keeps to the edge of
+        what is left and leaves no single cells behind (on the 12 validation maps, flown alone:
+        1.180 actions per free cell, against 1.262 for the first move)."""
         B = self.batch_size[0]
         d = self.fields()[field].view(B, -1)
         rows = torch.arange(B, device=self.device)
         here = self.pos[rows, self.turn]
         target = (here[:, None] + self._offset).clamp(0, d.shape[1] - 1)
         near = d.gather(1, target).masked_fill(~self.valid_moves(), float("inf"))
+        if field == "share":
+            # path lengths are integers below 2**20: near * 8 + (at most 4) orders exactly in float32
+            near = near * 8 + self._uncovered_neighbours().view(B, -1).gather(1, target)
         return near.argmin(1)  # argmin takes the first of equal values
+
+    def _uncovered_neighbours(self) -> torch.Tensor:
+        """``[B, H, W]``: each cell's uncovered 4-neighbours (the acting UAV's cell is covered)."""
+        uncovered = (self.free & ~self.visited).float()
+        padded = torch.nn.functional.pad(uncovered, (1, 1, 1, 1))
+        return padded[:, :-2, 1:-1] + padded[:, 2:, 1:-1] + padded[:, 1:-1, :-2] + padded[:, 1:-1, 2:]
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> dict:
