@@ -18,6 +18,7 @@ from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
+from uavswarm.algorithms.dqn.config import sized_budget
 from uavswarm.analysis.sweep import JobKey, paper_grid
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -81,27 +82,34 @@ def test_a_command_line_value_narrows_the_sweep():
 BUDGET_KEYS = ("frames", "envs_per_seed", "epsilon_fraction", "epsilon_end", "imitation")
 
 
-def test_dqn_sweep_gives_each_case_its_budget():
+def test_dqn_sweep_sizes_each_budget_by_one_rule():
     defaults = OmegaConf.load(CONF / "model" / "dqn.yaml")
-    table = OmegaConf.load(CONF / "sweep" / "dqn.yaml").budget
+    swarm = {"epsilon_fraction": 1.0, "epsilon_end": 0.3, "imitation": 0.25}
     jobs = sweep_jobs("dqn")
     assert len(jobs) == 25
-    seen = set()
     for job in jobs:
         cfg = compose_full([*job, "+sweep=dqn"])
+        free = sum(row.count(".") for row in cfg.map.grid)
         case = f"{cfg.map.name}_{cfg.uavs}uav_{cfg.mode.name}"
-        seen.add(case)
-        want = {key: table.get(case, {}).get(key, defaults[key]) for key in BUDGET_KEYS}
         model = OmegaConf.to_container(cfg.model, resolve=True)
         assert model["name"] == "dqn" and list(cfg.seeds) == [0, 1, 2, 3, 4]
-        assert {key: model[key] for key in BUDGET_KEYS} == want, case
-    assert set(table) <= seen  # every budget names a case of the sweep
-    for case, budget in table.items():
-        assert set(budget) <= set(BUDGET_KEYS) and "frames" in budget, case
-        assert any(budget[key] != defaults[key] for key in budget), case  # an entry changes something
+        got = {key: model[key] for key in BUDGET_KEYS}
+        if cfg.map.name in ("8x8", "9x9"):  # 48 and 60 free cells: above the rule's 45
+            own = {key: defaults[key] for key in swarm} if cfg.uavs == 1 else swarm
+            assert got == {**own, "envs_per_seed": 48, "frames": 125 * free} and got["frames"] in (6000, 7500), case
+        else:  # 21-39 free cells: the model's own defaults
+            assert got == {key: defaults[key] for key in BUDGET_KEYS}, case
     # a value on the command line still wins
     cfg = compose_full(["+sweep=dqn", "map=9x9", "+sweep/swarm=3uav_global", "model.frames=50"])
     assert OmegaConf.to_container(cfg.model, resolve=True)["frames"] == 50
+
+
+def test_sized_budget():
+    rule = {"above": 45, "frames_per_free_cell": 125, "large": {"envs_per_seed": 48}}
+    rule["large_swarm"] = {"imitation": 0.25}
+    assert sized_budget(45, 3, **rule) == {}
+    assert sized_budget(46, 1, **rule) == {"envs_per_seed": 48, "frames": 5750}
+    assert sized_budget(46, 2, **rule) == {"envs_per_seed": 48, "imitation": 0.25, "frames": 5750}
 
 
 @pytest.mark.skipif(not has("hydra_plugins.hydra_submitit_launcher"), reason="hydra-submitit-launcher not installed")

@@ -59,12 +59,33 @@ def dqn_default(key: str):
     return OmegaConf.load(CONF_DIR / "model" / "dqn.yaml")[key]
 
 
+def dqn_budget(key: str, *, _root_):
+    """``${dqn_budget:KEY}``: the value of model key ``KEY`` under the sweep's ``budget_rule``
+    (:func:`uavswarm.algorithms.dqn.config.sized_budget`) for the job's map; a key the rule
+    does not set keeps ``conf/model/dqn.yaml``'s value."""
+    from uavswarm.algorithms.dqn.config import sized_budget
+    from uavswarm.task.maps import map_from_config
+
+    map_cfg = OmegaConf.to_container(_root_.map, resolve=True)
+    options = {k: v for k, v in map_cfg.items() if k not in ("name", "path", "grid", "starts")}
+    try:
+        layout = map_from_config(
+            map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), _root_.uavs, map_cfg.get("starts"), options
+        )
+    except UavswarmError as error:
+        exit_on_user_error(error)
+    rule = OmegaConf.to_container(_root_.budget_rule, resolve=True)
+    return sized_budget(layout.free_cells, _root_.uavs, **rule).get(key, dqn_default(key))
+
+
 def register_resolvers() -> None:
     """``${stem:PATH}``: a file's name without its suffix (map files name their runs);
-    ``${config_id:}``: :func:`config_id`; ``${dqn_default:KEY}``: :func:`dqn_default`."""
+    ``${config_id:}``: :func:`config_id`; ``${dqn_default:KEY}``: :func:`dqn_default`;
+    ``${dqn_budget:KEY}``: :func:`dqn_budget`."""
     OmegaConf.register_new_resolver("stem", lambda path: Path(str(path)).stem, replace=True)
     OmegaConf.register_new_resolver("config_id", config_id, replace=True)
     OmegaConf.register_new_resolver("dqn_default", dqn_default, replace=True)
+    OmegaConf.register_new_resolver("dqn_budget", dqn_budget, replace=True)
 
 
 def guard(argv: list[str] | None = None, groups: list[str] | None = None) -> None:

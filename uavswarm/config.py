@@ -15,12 +15,12 @@ from uavswarm.rl.config import TrainConfig
 from uavswarm.task.maps import map_from_config
 from uavswarm.validation import flag, integer
 
-# Top-level keys of conf/config.yaml; `budget` is the per-case table of conf/sweep/dqn.yaml,
+# Top-level keys of conf/config.yaml; `budget_rule` is the DQN budget rule of conf/sweep/dqn.yaml,
 # read by interpolation into model.* and ignored afterwards.
 KNOWN_KEYS = frozenset(
     {
         *("map", "model", "mode", "fidelity", "uavs", "seeds", "episodes", "max_cycles"),
-        *("device", "threads", "progress", "checkpoint_every", "budget"),
+        *("device", "threads", "progress", "checkpoint_every", "budget_rule"),
     }
 )
 MAX_SEEDS = 1000

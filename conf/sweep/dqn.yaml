@@ -9,30 +9,24 @@ defaults:
 seeds: [0, 1, 2, 3, 4]
 threads: 1          # one torch thread per job: the launcher runs one job per core
 progress: false
-# The training budget of each case, <map>_<n>uav_<mode>: cycles (model.frames), environments per
-# seed (model.envs_per_seed) and, where they were measured better, a longer exploration schedule
-# (model.epsilon_fraction, model.epsilon_end) and a lighter imitation loss (model.imitation).
-# Cases not listed, and keys a case does not give, use the model's defaults (3,000 cycles, 16
-# environments, epsilon 0.5 -> 0.2 over half the budget, imitation 1). The larger maps need more
-# search; each budget is sized to train in under 10 minutes with two jobs at a time on the 2-core
-# machine (README, "Beyond the paper").
-budget:
-  8x8_1uav_local: {frames: 6000, envs_per_seed: 16}
-  8x8_2uav_local: {frames: 6000, envs_per_seed: 48}
-  8x8_2uav_global: {frames: 6000, envs_per_seed: 16}
-  8x8_3uav_local: {frames: 3500, envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3}
-  8x8_3uav_global: {frames: 8000, envs_per_seed: 48}
-  9x9_1uav_local: {frames: 8000, envs_per_seed: 48}
-  9x9_2uav_local: {frames: 4500, envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3}
-  9x9_2uav_global: {frames: 8000, envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3, imitation: 0.25}
-  9x9_3uav_local: {frames: 3000, envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3}
-  9x9_3uav_global: {frames: 6000, envs_per_seed: 48}
+# The training budget, one rule for every case (no per-case entry): a map with more than
+# `above` free cells (here 8x8 with 48 and 9x9 with 60) trains for `frames_per_free_cell` cycles
+# per free cell (model.frames) with 48 environments per seed and, with two UAVs or more, the
+# base epsilon annealed over the whole budget to 0.3 and a lighter imitation loss; a smaller map
+# (5x5-7x7: 21-39 free cells) keeps the model's defaults (3,000 cycles, 16 environments, epsilon
+# 0.5 -> 0.2 over half the budget, imitation 1). A value given on the command line
+# (model.frames=...) still overrides it (README, "Beyond the paper: a DQN learner").
+budget_rule:
+  above: 45
+  frames_per_free_cell: 125
+  large: {envs_per_seed: 48}
+  large_swarm: {epsilon_fraction: 1.0, epsilon_end: 0.3, imitation: 0.25}
 model:
-  frames: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.frames,${dqn_default:frames}}
-  envs_per_seed: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.envs_per_seed,${dqn_default:envs_per_seed}}
-  epsilon_fraction: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.epsilon_fraction,${dqn_default:epsilon_fraction}}
-  epsilon_end: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.epsilon_end,${dqn_default:epsilon_end}}
-  imitation: ${oc.select:budget.${map.name}_${uavs}uav_${mode.name}.imitation,${dqn_default:imitation}}
+  frames: ${dqn_budget:frames}
+  envs_per_seed: ${dqn_budget:envs_per_seed}
+  epsilon_fraction: ${dqn_budget:epsilon_fraction}
+  epsilon_end: ${dqn_budget:epsilon_end}
+  imitation: ${dqn_budget:imitation}
 hydra:
   sweep:
     dir: outputs/dqn
