@@ -84,7 +84,7 @@ BUDGET_KEYS = ("frames", "envs_per_seed", "epsilon_fraction", "epsilon_end", "im
 
 def test_dqn_sweep_sizes_each_budget_by_one_rule():
     defaults = OmegaConf.load(CONF / "model" / "dqn.yaml")
-    swarm = {"epsilon_fraction": 1.0, "epsilon_end": 0.3, "imitation": 0.25}
+    large = {"envs_per_seed": 48, "epsilon_fraction": 1.0, "epsilon_end": 0.3, "imitation": 0.25}
     jobs = sweep_jobs("dqn")
     assert len(jobs) == 25
     for job in jobs:
@@ -95,8 +95,7 @@ def test_dqn_sweep_sizes_each_budget_by_one_rule():
         assert model["name"] == "dqn" and list(cfg.seeds) == [0, 1, 2, 3, 4]
         got = {key: model[key] for key in BUDGET_KEYS}
         if cfg.map.name in ("8x8", "9x9"):  # 48 and 60 free cells: above the rule's 45
-            own = {key: defaults[key] for key in swarm} if cfg.uavs == 1 else swarm
-            assert got == {**own, "envs_per_seed": 48, "frames": 125 * free} and got["frames"] in (6000, 7500), case
+            assert got == {**large, "frames": 125 * free} and got["frames"] in (6000, 7500), case
         else:  # 21-39 free cells: the model's own defaults
             assert got == {key: defaults[key] for key in BUDGET_KEYS}, case
     # a value on the command line still wins
@@ -105,11 +104,9 @@ def test_dqn_sweep_sizes_each_budget_by_one_rule():
 
 
 def test_sized_budget():
-    rule = {"above": 45, "frames_per_free_cell": 125, "large": {"envs_per_seed": 48}}
-    rule["large_swarm"] = {"imitation": 0.25}
-    assert sized_budget(45, 3, **rule) == {}
-    assert sized_budget(46, 1, **rule) == {"envs_per_seed": 48, "frames": 5750}
-    assert sized_budget(46, 2, **rule) == {"envs_per_seed": 48, "imitation": 0.25, "frames": 5750}
+    large = {"envs_per_seed": 48, "imitation": 0.25}
+    assert sized_budget(45, above=45, frames_per_free_cell=125, large=large) == {}
+    assert sized_budget(46, above=45, frames_per_free_cell=125, large=large) == {**large, "frames": 5750}
 
 
 @pytest.mark.skipif(not has("hydra_plugins.hydra_submitit_launcher"), reason="hydra-submitit-launcher not installed")

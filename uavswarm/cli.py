@@ -75,7 +75,7 @@ def dqn_budget(key: str, *, _root_):
     except UavswarmError as error:
         exit_on_user_error(error)
     rule = OmegaConf.to_container(_root_.budget_rule, resolve=True)
-    return sized_budget(layout.free_cells, _root_.uavs, **rule).get(key, dqn_default(key))
+    return sized_budget(layout.free_cells, **rule).get(key, dqn_default(key))
 
 
 def register_resolvers() -> None:

@@ -11,16 +11,15 @@ threads: 1          # one torch thread per job: the launcher runs one job per co
 progress: false
 # The training budget, one rule for every case (no per-case entry): a map with more than
 # `above` free cells (here 8x8 with 48 and 9x9 with 60) trains for `frames_per_free_cell` cycles
-# per free cell (model.frames) with 48 environments per seed and, with two UAVs or more, the
-# base epsilon annealed over the whole budget to 0.3 and a lighter imitation loss; a smaller map
-# (5x5-7x7: 21-39 free cells) keeps the model's defaults (3,000 cycles, 16 environments, epsilon
-# 0.5 -> 0.2 over half the budget, imitation 1). A value given on the command line
-# (model.frames=...) still overrides it (README, "Beyond the paper: a DQN learner").
+# per free cell (model.frames), with 48 environments per seed, the base epsilon annealed over the
+# whole budget to 0.3 and a lighter imitation loss; a smaller map (5x5-7x7: 21-39 free cells)
+# keeps the model's defaults (3,000 cycles, 16 environments, epsilon 0.5 -> 0.2 over half the
+# budget, imitation 1). The number of UAVs and the mode do not enter it. A value given on the
+# command line (model.frames=...) still overrides it (README, "Beyond the paper: a DQN learner").
 budget_rule:
   above: 45
   frames_per_free_cell: 125
-  large: {envs_per_seed: 48}
-  large_swarm: {epsilon_fraction: 1.0, epsilon_end: 0.3, imitation: 0.25}
+  large: {envs_per_seed: 48, epsilon_fraction: 1.0, epsilon_end: 0.3, imitation: 0.25}
 model:
   frames: ${dqn_budget:frames}
   envs_per_seed: ${dqn_budget:envs_per_seed}

@@ -99,17 +99,14 @@ def config_from_dict(values: dict) -> DQNConfig:
     return model
 
 
-def sized_budget(
-    free_cells: int, uavs: int, *, above: int, frames_per_free_cell: int, large: dict, large_swarm: dict
-) -> dict:
-    """The DQN's training budget by map size and swarm, one rule for every case
-    (``conf/sweep/dqn.yaml``'s ``budget_rule``): a map with more than ``above`` free cells trains
-    for ``frames_per_free_cell`` cycles per free cell with the settings in ``large``, and with
-    those in ``large_swarm`` too when it flies two UAVs or more; a smaller map keeps the model's
-    defaults (an empty dict)."""
+def sized_budget(free_cells: int, *, above: int, frames_per_free_cell: int, large: dict) -> dict:
+    """The DQN's training budget by map size, one rule for every case (``conf/sweep/dqn.yaml``'s
+    ``budget_rule``): a map with more than ``above`` free cells trains for
+    ``frames_per_free_cell`` cycles per free cell with the settings in ``large``; a smaller map
+    keeps the model's defaults (an empty dict)."""
     if free_cells <= above:
         return {}
-    return {**large, **(large_swarm if uavs > 1 else {}), "frames": frames_per_free_cell * free_cells}
+    return {**large, "frames": frames_per_free_cell * free_cells}
 
 
 PRESET = Path(__file__).resolve().parents[3] / "conf" / "model" / "dqn.yaml"
