@@ -55,7 +55,7 @@ def config_id(*, _root_) -> str:
 
 def dqn_default(key: str):
     """``${dqn_default:KEY}``: the value of ``KEY`` in ``conf/model/dqn.yaml`` (the sweep's
-    per-case budget table falls back to the model's own values without repeating them)."""
+    budget rule falls back to the model's own values without repeating them)."""
     return OmegaConf.load(CONF_DIR / "model" / "dqn.yaml")[key]
 
 
