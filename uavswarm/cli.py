@@ -54,8 +54,8 @@ def config_id(*, _root_) -> str:
 
 
 def dqn_default(key: str):
-    """``${dqn_default:KEY}``: the value of ``KEY`` in ``conf/model/dqn.yaml`` (the sweep's
-    budget rule falls back to the model's own values without repeating them)."""
+    """The value of ``KEY`` in ``conf/model/dqn.yaml`` (where the sweep's budget rule sets
+    nothing, the model's own values, without repeating them)."""
     return OmegaConf.load(CONF_DIR / "model" / "dqn.yaml")[key]
 
 
@@ -80,11 +80,10 @@ def dqn_budget(key: str, *, _root_):
 
 def register_resolvers() -> None:
     """``${stem:PATH}``: a file's name without its suffix (map files name their runs);
-    ``${config_id:}``: :func:`config_id`; ``${dqn_default:KEY}``: :func:`dqn_default`;
+    ``${config_id:}``: :func:`config_id`;
     ``${dqn_budget:KEY}``: :func:`dqn_budget`."""
     OmegaConf.register_new_resolver("stem", lambda path: Path(str(path)).stem, replace=True)
     OmegaConf.register_new_resolver("config_id", config_id, replace=True)
-    OmegaConf.register_new_resolver("dqn_default", dqn_default, replace=True)
     OmegaConf.register_new_resolver("dqn_budget", dqn_budget, replace=True)
 
 
