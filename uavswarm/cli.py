@@ -64,14 +64,10 @@ def dqn_budget(key: str, *, _root_):
     (:func:`uavswarm.algorithms.dqn.config.sized_budget`) for the job's map; a key the rule
     does not set keeps ``conf/model/dqn.yaml``'s value."""
     from uavswarm.algorithms.dqn.config import sized_budget
-    from uavswarm.task.maps import map_from_config
+    from uavswarm.task.maps import map_from_group
 
-    map_cfg = OmegaConf.to_container(_root_.map, resolve=True)
-    options = {k: v for k, v in map_cfg.items() if k not in ("name", "path", "grid", "starts")}
     try:
-        layout = map_from_config(
-            map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), _root_.uavs, map_cfg.get("starts"), options
-        )
+        layout = map_from_group(OmegaConf.to_container(_root_.map, resolve=True), _root_.uavs)
     except UavswarmError as error:
         exit_on_user_error(error)
     rule = OmegaConf.to_container(_root_.budget_rule, resolve=True)

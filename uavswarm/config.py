@@ -12,7 +12,7 @@ from uavswarm.algorithms import learner
 from uavswarm.algorithms.paper.config import Fidelity, fidelity_from_dict
 from uavswarm.errors import UavswarmError
 from uavswarm.rl.config import TrainConfig
-from uavswarm.task.maps import map_from_config
+from uavswarm.task.maps import map_from_group
 from uavswarm.validation import flag, integer
 
 # Top-level keys of conf/config.yaml; `budget_rule` is the DQN budget rule of conf/sweep/dqn.yaml,
@@ -38,10 +38,7 @@ def train_config_from_dict(cfg: dict) -> TrainConfig:
     if mode not in ("local", "global"):
         raise UavswarmError(f"mode must be local or global, got {mode!r}")
     map_cfg = cfg.get("map") or {}
-    map_options = {k: v for k, v in map_cfg.items() if k not in ("name", "path", "grid", "starts")}
-    layout = map_from_config(
-        map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), uavs, map_cfg.get("starts"), map_options
-    )
+    layout = map_from_group(map_cfg, uavs)
     model_values = dict(cfg.get("model") or {})
     kind = model_values.pop("kind", "paper")
     package = learner(kind)

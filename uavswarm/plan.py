@@ -23,7 +23,7 @@ from uavswarm.cli import guard
 from uavswarm.errors import UavswarmError, exit_on_user_error
 from uavswarm.planners import Plan, make_plan, write_plan
 from uavswarm.planners.core import MAX_CELLS, check_size
-from uavswarm.task.maps import map_from_config, parse_grid, read_map_file
+from uavswarm.task.maps import map_from_group, parse_grid, read_map_file
 
 GROUPS = ["map", "planner"]
 FIGURE_FILE = "plan.png"
@@ -53,10 +53,7 @@ def plan_from_config(values: dict) -> Plan:
         raise UavswarmError(f"uavs must be a positive integer, got {uavs!r}")
     map_cfg = values.get("map") or {}
     check_map_size(map_cfg, uavs)
-    map_options = {k: v for k, v in map_cfg.items() if k not in ("name", "path", "grid", "starts")}
-    layout = map_from_config(
-        map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), uavs, map_cfg.get("starts"), map_options
-    )
+    layout = map_from_group(map_cfg, uavs)
     if map_cfg.get("kind") in ("geo", "image", "random"):  # their size is known once built
         check_size(layout.name, layout.height * layout.width, layout.free_cells, uavs)
     options = dict(values.get("planner") or {})

@@ -54,26 +54,26 @@ def policy(
     path = str(Path(checkpoint) if checkpoint else SHIPPED_CHECKPOINT)
     net = network(path)
     layout = grid.layout
-    best = fly_policy(net, layout)[0]
-    greedy_total, flown = best.total_actions, 1
     generator = torch.Generator().manual_seed(seed)
-    attempted = 0
     if flies_alone(layout):
-        best, flown = search_alone(net, layout, best, rollouts, SEARCH_TEMPERATURES, generator, deadline.passed)
-    while not flies_alone(layout) and attempted < rollouts and not deadline.passed():
-        batch = min(search_batch(layout.free_cells), rollouts - attempted)
-        attempted += batch
-        ladder = torch.tensor([SEARCH_TEMPERATURES[i % len(SEARCH_TEMPERATURES)] for i in range(batch)])
-        flights = fly_policy(net, layout, batch, ladder, generator, deadline=deadline.passed)
-        for flight in flights:
-            if flight.total_actions < best.total_actions:
-                best = flight
-        flown += len(flights)
+        greedy, best, flown = search_alone(net, layout, rollouts, SEARCH_TEMPERATURES, generator, deadline.passed)
+    else:
+        greedy = best = fly_policy(net, layout)[0]
+        flown, attempted = 1, 0
+        while attempted < rollouts and not deadline.passed():
+            batch = min(search_batch(layout.free_cells), rollouts - attempted)
+            attempted += batch
+            ladder = torch.tensor([SEARCH_TEMPERATURES[i % len(SEARCH_TEMPERATURES)] for i in range(batch)])
+            flights = fly_policy(net, layout, batch, ladder, generator, deadline=deadline.passed)
+            for flight in flights:
+                if flight.total_actions < best.total_actions:
+                    best = flight
+            flown += len(flights)
     details = {
         "checkpoint": path,
         "fallback_moves": best.fallback_moves,
         "flights": flown,
-        "greedy_total_actions": greedy_total,
+        "greedy_total_actions": greedy.total_actions,
     }
     return walks_of(grid, best.actions), details
 

@@ -222,6 +222,14 @@ def load_map(name_or_path: str | Path, n_uavs: int = 1, starts: Sequence[Sequenc
 MAP_KINDS = ("grid", "geo", "image", "random")
 
 
+def map_from_group(map_cfg: dict, n_uavs: int) -> Map:
+    """:func:`map_from_config` of a composed ``map`` group (a plain dict), for ``n_uavs`` UAVs."""
+    options = {k: v for k, v in map_cfg.items() if k not in ("name", "path", "grid", "starts")}
+    return map_from_config(
+        map_cfg.get("name"), map_cfg.get("path"), map_cfg.get("grid"), n_uavs, map_cfg.get("starts"), options
+    )
+
+
 def map_from_config(
     name: str | None,
     path: str | None,

@@ -67,8 +67,7 @@ class WindowFlight:
         H, W, r = layout.height, layout.width, radius
         self.H, self.W, self.r, self.n = H, W, r, len(layout.starts)
         self.free = np.array([[c == "." for c in row] for row in layout.grid], dtype=bool).reshape(-1)
-        dist, self.index = all_pairs(self.free.reshape(H, W))
-        self.dist = dist
+        self.dist, self.index = all_pairs(self.free.reshape(H, W))
         self.starts = np.array([row * W + col for row, col in layout.starts], dtype=np.int64)
         self.free_cells = int(self.free.sum())
         self.restart()
@@ -112,10 +111,6 @@ class WindowFlight:
         self.turn, self.actions = 0, 0
         self.streak = np.zeros(self.n, dtype=np.int64)
         self._near = None
-
-    def valid_moves(self) -> np.ndarray:
-        """``[4]``: the acting UAV's moves that stay on a free cell."""
-        return self.valid[self.pos[self.turn]]
 
     def step(self, action: int) -> bool:
         """Move the acting UAV (an invalid move stays); true when the map is covered."""

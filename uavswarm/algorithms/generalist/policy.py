@@ -119,20 +119,23 @@ def flies_alone(layout: Map) -> bool:
 def search_alone(
     net: torch.nn.Module,
     layout: Map,
-    best: Rollout,
     rollouts: int,
     temperatures: tuple[float, ...],
     generator: torch.Generator,
     deadline: Callable[[], bool],
-) -> tuple[Rollout, int]:
-    """``planner=policy``'s search where :func:`flies_alone`: ``rollouts`` flights after
-    ``best``, one after another. Even flights are drawn whole; odd ones keep the best flight's
-    first ``t`` actions (``t`` uniform below its length) and draw the rest. Flight ``i`` draws
-    at temperature ``temperatures[(i // 2) mod len]``. The best flight and the flights flown
-    (``best`` counted), up to ``deadline()``."""
+) -> tuple[Rollout, Rollout, int]:
+    """``planner=policy``'s flights where :func:`flies_alone`, all from one distance matrix: the
+    greedy flight, then up to ``rollouts`` more, one after another, until ``deadline()``. Even
+    ones are drawn whole; odd ones keep the best flight's first ``t`` actions (``t`` uniform
+    below its length) and draw the rest. Flight ``i`` draws at temperature
+    ``temperatures[(i // 2) mod len]``. The greedy flight, the best flight and the flights flown."""
     window = flight.WindowFlight(layout, net.radius)
     stall, budget = flight_budget(layout)
-    flown = 1
+    flown = flight.fly(net, window, stall, budget)
+    if flown is None:
+        raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
+    greedy = best = Rollout(*flown)
+    count = 1
     for i in range(rollouts):
         prefix = None
         if i % 2:
@@ -141,10 +144,10 @@ def search_alone(
         done = flight.fly(net, window, stall, budget, temperature, generator, deadline, prefix)
         if done is None:  # the time limit (the budget is never reached)
             break
-        flown += 1
+        count += 1
         if len(done[0]) < best.total_actions:
             best = Rollout(*done)
-    return best, flown
+    return greedy, best, count
 
 
 def _fly_window(net, layout, rollouts, temperature, generator, stall, budget, deadline) -> list[Rollout]:
