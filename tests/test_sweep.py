@@ -18,8 +18,9 @@ from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
-from uavswarm.algorithms.dqn.config import sized_budget
+from uavswarm.algorithms.dqn.config import RULE_KEYS, sized_budget
 from uavswarm.analysis.sweep import JobKey, paper_grid
+from uavswarm.errors import UavswarmError
 
 ROOT = Path(__file__).resolve().parent.parent
 CONF = ROOT / "conf"
@@ -105,8 +106,21 @@ def test_dqn_sweep_sizes_each_budget_by_one_rule():
 
 def test_sized_budget():
     large = {"envs_per_seed": 48, "imitation": 0.25}
-    assert sized_budget(45, above=45, frames_per_free_cell=125, large=large) == {}
-    assert sized_budget(46, above=45, frames_per_free_cell=125, large=large) == {**large, "frames": 5750}
+    rule = {"above": 45, "frames_per_free_cell": 125, "large": large}
+    assert sized_budget(45, rule) == {}
+    assert sized_budget(46, rule) == {**large, "frames": 5750}
+    for bad, message in (
+        ({**rule, "above": "foo"}, "budget_rule.above must be an integer"),
+        ({**rule, "frames_per_free_cell": 0}, "budget_rule.frames_per_free_cell must be at least 1"),
+        ({**rule, "large": {"lr": 0.1}}, "budget_rule.large may set only"),
+        ({"above": 45, "large": large}, "budget_rule must have the keys"),
+        (None, "budget_rule must have the keys"),
+    ):
+        with pytest.raises(UavswarmError, match=message):
+            sized_budget(60, bad)
+    # the sweep interpolates exactly the keys the rule may set, and frames
+    interpolated = OmegaConf.load(CONF / "sweep" / "dqn.yaml").model
+    assert set(interpolated) == {"frames", *RULE_KEYS}
 
 
 @pytest.mark.skipif(not has("hydra_plugins.hydra_submitit_launcher"), reason="hydra-submitit-launcher not installed")

@@ -106,6 +106,9 @@ def entry_point_checks(*args: str):
         (["model=dqn", "model.own_position_plane=false"], "it needs model.own_position_plane=true"),
         (["model=dqn", "model.envs_per_seed=0"], "model.envs_per_seed"),
         (["model=dqn", "model.team_reward=maybe"], "model.team_reward must be true or false"),
+        (["+sweep=dqn", "map=9x9", "budget_rule.above=foo"], "budget_rule.above must be an integer, got 'foo'"),
+        (["+sweep=dqn", "map=9x9", "+budget_rule.large.lr=0.1"], "budget_rule.large may set only"),
+        (["+sweep=dqn", "map=9x9", "~budget_rule"], "budget_rule must have the keys"),
     ],
 )
 def test_bad_input_gives_one_line_and_exit_2(capsys, args, message):

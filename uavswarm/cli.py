@@ -68,10 +68,11 @@ def dqn_budget(key: str, *, _root_):
 
     try:
         layout = map_from_group(OmegaConf.to_container(_root_.map, resolve=True), _root_.uavs)
+        rule = _root_.get("budget_rule")
+        rule = OmegaConf.to_container(rule, resolve=True) if OmegaConf.is_config(rule) else rule
+        return sized_budget(layout.free_cells, rule).get(key, dqn_default(key))
     except UavswarmError as error:
         exit_on_user_error(error)
-    rule = OmegaConf.to_container(_root_.budget_rule, resolve=True)
-    return sized_budget(layout.free_cells, **rule).get(key, dqn_default(key))
 
 
 def register_resolvers() -> None:

@@ -99,14 +99,27 @@ def config_from_dict(values: dict) -> DQNConfig:
     return model
 
 
-def sized_budget(free_cells: int, *, above: int, frames_per_free_cell: int, large: dict) -> dict:
+# The model keys a budget rule's ``large`` may set (``conf/sweep/dqn.yaml`` reads exactly these
+# and ``frames`` through ``${dqn_budget:KEY}``).
+RULE_KEYS = ("envs_per_seed", "epsilon_fraction", "epsilon_end", "imitation")
+
+
+def sized_budget(free_cells: int, rule: dict) -> dict:
     """The DQN's training budget by map size, one rule for every case (``conf/sweep/dqn.yaml``'s
-    ``budget_rule``): a map with more than ``above`` free cells trains for
-    ``frames_per_free_cell`` cycles per free cell with the settings in ``large``; a smaller map
-    keeps the model's defaults (an empty dict)."""
+    ``budget_rule``): a map with more than ``rule["above"]`` free cells trains for
+    ``rule["frames_per_free_cell"]`` cycles per free cell with the settings in ``rule["large"]``;
+    a smaller map keeps the model's defaults (an empty dict). A malformed rule is one
+    :class:`UavswarmError`."""
+    if not isinstance(rule, dict) or set(rule) != {"above", "frames_per_free_cell", "large"}:
+        raise UavswarmError(f"budget_rule must have the keys above, frames_per_free_cell and large, got {rule!r}")
+    above = integer(rule["above"], "budget_rule.above", 0)
+    per_cell = integer(rule["frames_per_free_cell"], "budget_rule.frames_per_free_cell", 1)
+    large = rule["large"]
+    if not isinstance(large, dict) or not set(large) <= set(RULE_KEYS):
+        raise UavswarmError(f"budget_rule.large may set only {', '.join(RULE_KEYS)}, got {large!r}")
     if free_cells <= above:
         return {}
-    return {**large, "frames": frames_per_free_cell * free_cells}
+    return {**large, "frames": per_cell * free_cells}
 
 
 PRESET = Path(__file__).resolve().parents[3] / "conf" / "model" / "dqn.yaml"
