@@ -15,7 +15,7 @@ DQN_DIR   ?= outputs/dqn
 GEN_DIR   ?= outputs/generalist/shipped
 LAUNCHER  ?= hydra/launcher=joblib
 
-.PHONY: install test test-slow train plan plan-paper paper paper-quick budget ablation results dqn-table generalist generalist-table report tb bench lint format clean
+.PHONY: install test test-slow train plan plan-paper paper paper-quick budget ablation results dqn-table generalist generalist-tune generalist-table report tb bench lint format clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -74,6 +74,13 @@ dqn-table: $(STAMP)  ## the DQN on the 15 paper cases, both modes (25 jobs), the
 generalist: $(STAMP)  ## train the generalist policy (resumable), then ship its weights as uavswarm/data/generalist.pt
 	$(PY) -m uavswarm.generalist out=$(GEN_DIR) $(ARGS)
 	mkdir -p uavswarm/data && cp $(GEN_DIR)/generalist.pt uavswarm/data/generalist.pt
+
+TUNE_DIR  ?= outputs/generalist/tune
+PAPER_CASES := $(foreach m,5x5 6x6 7x7 8x8 9x9,$(foreach u,1 2 3,paper-$(m)-$(u)uav))
+
+generalist-tune: $(STAMP)  ## fine-tune the shipped generalist on each paper case (search and imitation), then docs/generalist/tuned.md
+	for c in $(PAPER_CASES); do $(PY) -m uavswarm.generalist init=uavswarm/data/generalist.pt tune_map=$$c out=$(TUNE_DIR)/$$c $(ARGS) || exit 1; done
+	$(PY) -m uavswarm.planners.generalist_tuned --runs $(TUNE_DIR)
 
 generalist-table: $(STAMP)  ## the policy beside the optimum and the heuristics on the test maps and paper cases (docs/generalist/table.md)
 	test -f docs/generalist/baselines.csv || $(PY) -m uavswarm.planners.baselines

@@ -31,7 +31,12 @@ eval_every: 10000       # steps between greedy flights of the validation maps (b
 eval_maps: 0            # fly only the first eval_maps validation maps (0: all twelve)
 checkpoint_every: 5000  # steps between checkpoints (0: only at SIGINT/SIGTERM)
 init: ""                # weights to start from (a generalist.pt); "" = a fresh network (from seed)
-tune_map: ""            # fine-tuning: a suite case (e.g. paper-9x9-3uav) every replica flies; "" = random training maps
+tune_map: ""            # fine-tuning: a suite case (e.g. paper-9x9-3uav) to tune on; "" = random training maps
+tune_method: search     # search: rounds of planner=policy's search, its best flight imitated (tuning.py); dqn: the DQN loop on the one map
+tune_rounds: 12         # search fine-tuning: rounds at most ...
+tune_patience: 4        # ... stopping after this many in a row without a shorter flight (0: never)
+tune_flights: 1000      # flights of each round's search (no time limit: the same on every run)
+tune_updates: 100       # Adam steps (lr) of the large-margin loss (margin) on the best flight's states per round
 device: cpu             # cpu or cuda
 threads: 1              # torch CPU threads
 progress: true          # a progress bar on stderr

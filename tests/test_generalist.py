@@ -21,6 +21,7 @@ from uavswarm.algorithms.generalist.config import config_from_dict
 from uavswarm.algorithms.generalist.maps import TrainingMaps
 from uavswarm.algorithms.generalist.net import WindowQNet
 from uavswarm.algorithms.generalist.policy import Rollout, fly_policy, load_weights, save_weights
+from uavswarm.algorithms.generalist.trainer import margin_loss
 from uavswarm.errors import UavswarmError
 from uavswarm.planners import make_plan
 from uavswarm.planners.plan_file import plan_from_dict, plan_to_dict
@@ -28,7 +29,7 @@ from uavswarm.task.fields import UNREACHABLE, DistanceGraph
 from uavswarm.task.generator import MapSpec, generate_map
 from uavswarm.task.maps import MOVES, load_map
 from uavswarm.task.replay import replay
-from uavswarm.task.suite import TRAINING_SEED_LIMIT, held_out
+from uavswarm.task.suite import TRAINING_SEED_LIMIT, case, held_out
 from uavswarm.task.turns import N_PLANES, TurnCoverageEnv
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -155,7 +156,8 @@ def base_values(**changes) -> dict:
 @pytest.mark.parametrize(
     ("key", "value", "words"),
     [("max_size", 3, "at least"), ("gamma", 1.5, "gamma"), ("tune_map", "nope", "unknown suite case"),
-     ("init", "/no/such.pt", "no such file"), ("envs", 0, "envs")],
+     ("init", "/no/such.pt", "no such file"), ("envs", 0, "envs"), ("tune_method", "anneal", "tune_method"),
+     ("tune_flights", 0, "tune_flights")],
 )  # fmt: skip
 def test_bad_config_is_one_error(key, value, words):
     with pytest.raises(UavswarmError, match=words):
@@ -208,7 +210,7 @@ def test_training_is_deterministic_and_resumes_exactly(tmp_path):
 def test_fine_tuning_starts_from_the_given_weights(tmp_path):
     trained(tmp_path / "a")
     start = tmp_path / "a" / "generalist.pt"
-    run, _ = trained(tmp_path / "b", init=str(start), tune_map="paper-5x5-2uav", steps=12)
+    run, _ = trained(tmp_path / "b", init=str(start), tune_map="paper-5x5-2uav", tune_method="dqn", steps=12)
     assert (run.env.height, run.env.width, run.env.max_uavs) == (5, 5, 2)
     assert {layout.name for layout in run.env.layouts} == {"5x5"}
     _, info = load_weights(tmp_path / "b" / "generalist.pt")
@@ -273,8 +275,6 @@ def test_fields_of_dataclass_are_all_in_the_yaml():
 
 def test_teacher_moves_into_the_share_and_the_margin_loss_pulls_towards_it():
     from tensordict import TensorDict
-
-    from uavswarm.algorithms.generalist.trainer import margin_loss
 
     layout = load_map("8x8", 3)
     env = TurnCoverageEnv(lambda k: layout, 1, 8, 8, 3)
@@ -362,3 +362,69 @@ def test_the_teacher_keeps_to_the_edge_of_what_is_left():
         assert int(td["teacher"][0]) == min(scores.values())[2]
         td = env.step(td.set("action", td["teacher"]))["next"]
     assert ties_seen > 10  # the rule was put to the test
+
+
+def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_path, checkpoint):
+    """Rounds of search then imitation: the best flight only gets shorter, replays to its length,
+    and the imitation pulls the network towards it; the same run twice, and a run stopped after
+    its first round and resumed, give the same rounds and weights."""
+    from uavswarm.algorithms.generalist.tuning import SearchTuning, flight_states
+    from uavswarm.rl.experiment import RunInterruptedError
+
+    values = base_values(init=str(checkpoint), tune_map="paper-6x6-2uav", tune_rounds=3, tune_patience=0,
+                         tune_flights=6, tune_updates=40)  # fmt: skip
+    cfg = config_from_dict(values)
+    run = SearchTuning(cfg, tmp_path / "a")
+    summary = run.run()
+    assert summary["steps"] == 3 and len(summary["history"]) == 3
+    bests = [e["best_total_actions"] for e in summary["history"]]
+    assert bests == sorted(bests, reverse=True) and bests[-1] == summary["best_total_actions"]
+    assert bests[-1] == min(e["search_best_total_actions"] for e in summary["history"])
+    layout = case("paper-6x6-2uav").layout()
+    flown = replay(layout, [summary["best_actions"][i::2] for i in range(2)])
+    assert flown.covered and flown.total_actions == summary["best_total_actions"]
+    start, _ = load_weights(checkpoint)
+    kept, info = load_weights(tmp_path / "a" / "generalist.pt")
+    assert (
+        fly_policy(kept, layout)[0].total_actions
+        == summary["tuned_greedy_total_actions"]
+        == info["validation"][0]["total_actions"]
+    )
+    batch = flight_states(layout, 5, summary["best_actions"])
+    assert batch["teacher"].tolist() == summary["best_actions"]
+    assert float(margin_loss(run.net, batch, 0.8)) < float(margin_loss(start, batch, 0.8))
+    assert not (tmp_path / "a" / "checkpoint.pt").exists()
+
+    def rounds(history):  # the history without the wall time
+        return [{k: v for k, v in entry.items() if k != "seconds"} for entry in history]
+
+    assert rounds(SearchTuning(cfg, tmp_path / "b").run()["history"]) == rounds(summary["history"])
+    stopped = SearchTuning(cfg, tmp_path / "c")
+    first_round = stopped.round
+
+    def interrupted():  # a SIGTERM during the first round
+        stopped.stop_signal = 15
+        return first_round()
+
+    stopped.round = interrupted
+    with pytest.raises(RunInterruptedError, match="after round 1"):
+        stopped.run()
+    resumed = SearchTuning(cfg, tmp_path / "c")
+    assert resumed.step == 1
+    assert rounds(resumed.run()["history"]) == rounds(summary["history"])
+    for (k, v), w in zip(run.net.state_dict().items(), resumed.net.state_dict().values()):
+        assert torch.equal(v, w), k
+    with pytest.raises(UavswarmError, match="init="):
+        SearchTuning(config_from_dict({**values, "init": ""}), tmp_path / "d")
+
+
+def test_the_fine_tuning_command(tmp_path, checkpoint):
+    out = tmp_path / "tuned"
+    args = [f"init={checkpoint}", "tune_map=paper-5x5-1uav", "tune_rounds=2", "tune_flights=4", "tune_updates=5"]
+    done = generalist(*args, f"out={out}")
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((out / "training.json").read_text())
+    assert summary["steps"] == 2 and f"best flight {summary['best_total_actions']} actions" in done.stdout
+    assert load_weights(out / "generalist.pt")[0].settings() == {"radius": 5, "channels": 4, "hidden": 16}
+    bad = generalist(*args[1:], f"out={tmp_path / 'bad'}")
+    assert bad.returncode == 2 and "set init=FILE" in bad.stderr and bad.stderr.count("\n") == 1

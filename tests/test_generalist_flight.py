@@ -11,9 +11,9 @@ import torch
 
 from uavswarm.algorithms.generalist import flight
 from uavswarm.algorithms.generalist.net import WindowQNet
-from uavswarm.algorithms.generalist.policy import flight_budget, fly_policy
+from uavswarm.algorithms.generalist.policy import branches, flight_budget, fly_policy
 from uavswarm.task.generator import MapSpec, generate_map
-from uavswarm.task.maps import load_map, make_map
+from uavswarm.task.maps import MOVES, load_map, make_map
 from uavswarm.task.replay import replay
 from uavswarm.task.turns import TurnCoverageEnv
 
@@ -85,16 +85,22 @@ def test_the_fast_flight_is_the_environments_flight(monkeypatch, seed):
     assert any(f.fallback_moves > 0 for f in fast)
 
 
-def test_a_flight_from_a_prefix_continues_it():
-    """Greedy from the first t actions of the greedy flight is that flight, fallback moves
-    included (an untrained network stalls, so the prefix holds some); sampled, it keeps the
-    prefix and still covers the map."""
+def untrained_greedy_flight():
+    """An untrained network (it stalls, so the fallback flies too), 8x8 with 2 UAVs, its window
+    flight, stall and budget, and its greedy flight."""
     torch.manual_seed(0)
     net = WindowQNet(5, 8, 32).eval()
     layout = load_map("8x8", 2)
     window = flight.WindowFlight(layout, 5)
     stall, budget = flight_budget(layout)
-    actions, fallback = flight.fly(net, window, stall, budget)
+    return net, layout, window, stall, budget, flight.fly(net, window, stall, budget)
+
+
+def test_a_flight_from_a_prefix_continues_it():
+    """Greedy from the first t actions of the greedy flight is that flight, fallback moves
+    included (an untrained network stalls, so the prefix holds some); sampled, it keeps the
+    prefix and still covers the map."""
+    net, layout, window, stall, budget, (actions, fallback) = untrained_greedy_flight()
     assert fallback > 0
     for t in (0, 1, len(actions) // 2, len(actions) - 1):
         assert flight.fly(net, window, stall, budget, prefix=actions[:t]) == (actions, fallback)
@@ -103,3 +109,51 @@ def test_a_flight_from_a_prefix_continues_it():
     flown = replay(layout, [drawn[0][i::2] for i in range(2)])
     assert flown.covered and flown.total_actions == len(drawn[0])
     assert flight.fly(net, window, stall, budget, deadline=lambda: True) is None
+
+
+def test_flights_side_by_side_are_the_flights_one_by_one():
+    """fly_many over twins of one map: greedy, each flight is the one fly gives alone, whatever
+    its prefix and whatever the others do; drawn, every flight covers the map and the same
+    generator seed draws the same flights."""
+    torch.manual_seed(0)
+    net = WindowQNet(5, 8, 32).eval()
+    layout = generate_map(MapSpec(10, 12, 0.2, "mixed", "corner", 4, seed=0))
+    window = flight.WindowFlight(layout, 5)
+    stall, budget = flight_budget(layout)
+    greedy = flight.fly(net, window, stall, budget)
+    prefixes = [None, greedy[0][:7], [*greedy[0][:30], 3], greedy[0][:1]]
+    alone = [flight.fly(net, window, stall, budget, prefix=p) for p in prefixes]
+    twins = [window.twin() for _ in prefixes]
+    assert flight.fly_many(net, twins, stall, budget, [0.0] * 4, prefixes=prefixes) == alone
+    temperatures = [0.0, 0.5, 1.0, 2.0]
+    drawn = flight.fly_many(net, twins, stall, budget, temperatures, torch.Generator().manual_seed(4))
+    again = flight.fly_many(net, twins, stall, budget, temperatures, torch.Generator().manual_seed(4))
+    assert drawn == again and drawn[0] == greedy and drawn[1] != drawn[2]
+    for actions, _ in drawn:
+        flown = replay(layout, [actions[i::4] for i in range(4)])
+        assert flown.covered and flown.total_actions == len(actions)
+
+
+def test_branches_change_one_move_of_the_flight_where_the_policy_decides():
+    """Every branch is a valid move other than the flight's at a step where the acting UAV is
+    not stalled, and there is one for each such move (counted on the grid's own neighbours)."""
+    _, layout, window, stall, _, (actions, fallback) = untrained_greedy_flight()
+    assert fallback > 0  # an untrained network stalls: some steps are the fallback's
+    found = branches(window, actions, stall, torch.Generator().manual_seed(0))
+    expected = set()
+    cells = [list(s) for s in layout.starts]
+    streak = [0] * 2
+    seen = {tuple(c) for c in cells}
+    for t, action in enumerate(actions):
+        u = t % 2
+        if streak[u] < stall:
+            for move, (dr, dc) in enumerate(MOVES[:4]):
+                r, c = cells[u][0] + dr, cells[u][1] + dc
+                if move != action and 0 <= r < layout.height and 0 <= c < layout.width and layout.grid[r][c] == ".":
+                    expected.add((t, move))
+        dr, dc = MOVES[action]
+        cells[u] = [cells[u][0] + dr, cells[u][1] + dc]
+        streak[u] = 0 if tuple(cells[u]) not in seen else streak[u] + 1
+        seen.add(tuple(cells[u]))
+    assert len(found) == len(expected) and set(found) == expected
+    assert found != branches(window, actions, stall, torch.Generator().manual_seed(1))  # the order is drawn

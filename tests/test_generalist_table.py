@@ -3,12 +3,14 @@ refusals (no baselines file, a bad search time)."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from uavswarm.errors import UavswarmError
 from uavswarm.planners.generalist_table import case_rows, summary_lines
 from uavswarm.task.suite import case
 
@@ -73,3 +75,34 @@ def test_bad_input_is_one_line(tmp_path):
     done = run("--split", "nope", "--out-dir", str(tmp_path))
     assert done.returncode == 2 and "unknown split" in done.stderr
     assert not list(tmp_path.iterdir())  # nothing written
+
+
+def test_the_tuned_table_reads_each_run_beside_the_zero_shot_figures(tmp_path):
+    from uavswarm.planners.generalist_tuned import markdown, tuned_rows
+
+    table = tmp_path / "table.csv"
+    table.write_text(
+        "case,split,reference,proven,policy_total,policy+search_total\n"
+        "paper-5x5-1uav,paper,23,True,23,23\npaper-8x8-3uav,paper,64,True,78,76\ntest-small-00,test,31,True,35,31\n"
+    )
+    runs = tmp_path / "runs"
+    for name, best, greedy, seconds in (("paper-5x5-1uav", 23, 23, 20.0), ("paper-8x8-3uav", 71, 72, 200.0)):
+        (runs / name).mkdir(parents=True)
+        summary = {"tune_map": name, "best_total_actions": best, "tuned_greedy_total_actions": greedy,
+                   "steps": 5, "seconds": seconds}  # fmt: skip
+        (runs / name / "training.json").write_text(json.dumps(summary))
+    rows = tuned_rows(runs, table)
+    assert [r["case"] for r in rows] == ["paper-5x5-1uav", "paper-8x8-3uav"]
+    assert rows[1]["ratio"] == pytest.approx(71 / 64) and rows[1]["zero_shot_search"] == 76
+    text = markdown(rows)
+    assert "at most 300 s: 1 of 2 cases" in text and f"mean ratio {(1 + 71 / 64) / 2:.3f}" in text
+    (runs / "paper-5x5-1uav" / "training.json").write_text(json.dumps({**summary, "tune_map": "paper-6x6-1uav"}))
+    with pytest.raises(UavswarmError, match="not a search fine-tuning run of paper-5x5-1uav"):
+        tuned_rows(runs, table)
+    with pytest.raises(UavswarmError, match="no finished fine-tuning run"):
+        tuned_rows(tmp_path / "none", table)
+    done = subprocess.run(
+        [sys.executable, "-m", "uavswarm.planners.generalist_tuned", "--table", str(tmp_path / "no.csv")],
+        cwd=ROOT, capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 2 and done.stderr.strip().endswith("no generalist table (run make generalist-table)")

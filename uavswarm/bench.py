@@ -155,6 +155,33 @@ def bench_policy(args: argparse.Namespace) -> None:
             f"{seconds:.2f} s per plan, {flight.total_actions / seconds:,.0f} actions/s, "
             f"{flight.fallback_moves} fallback moves"
         )
+    bench_search(net)
+
+
+def bench_search(net: torch.nn.Module, flights: int = 64) -> None:
+    """Flights per second of ``planner=policy``'s search (no time limit), eight side by side as
+    planned and, for comparison, one at a time."""
+    from uavswarm.algorithms.generalist import policy
+    from uavswarm.task.generator import MapSpec, generate_map
+
+    for size, uavs in ((9, 3), (16, 4), (32, 8)):
+        layout = generate_map(MapSpec(size, size, 0.15, "mixed", "corner", uavs, seed=0))
+        figures = []
+        for together in (policy.SEARCH_TOGETHER, 1):
+            saved, policy.SEARCH_TOGETHER = policy.SEARCH_TOGETHER, together
+            try:
+                generator = torch.Generator().manual_seed(0)
+                started = time.perf_counter()
+                _, best, flown = policy.search_alone(
+                    net, layout, flights, policy.SEARCH_TEMPERATURES, generator, lambda: False
+                )
+                figures.append((together, flown / (time.perf_counter() - started), best.total_actions))
+            finally:
+                policy.SEARCH_TOGETHER = saved
+        print(
+            f"[search] {size}x{size} free={layout.free_cells} uavs={uavs} flights={flights}: "
+            + ", ".join(f"{n} at a time {rate:,.0f} flights/s (best {best})" for n, rate, best in figures)
+        )
 
 
 def _register_planners() -> None:

@@ -3,9 +3,11 @@
 Composes ``conf/generalist.yaml`` (every key documented there), converts it once into a
 :class:`~uavswarm.algorithms.generalist.config.GeneralistConfig` and trains into the run
 directory (``outputs/generalist/<config id>/`` unless ``out=DIR``): ``generalist.pt`` (the
-weights that flew the validation maps best), ``training.json`` (the summary and the history),
-``checkpoint.pt`` while it runs, and TensorBoard logs. The same command into the same directory
-resumes a stopped run. ``make generalist`` trains the shipped policy and copies its weights to
+weights that flew the validation maps best, or the map tuned on), ``training.json`` (the summary
+and the history), ``checkpoint.pt`` while it runs, and TensorBoard logs. The same command into the same directory
+resumes a stopped run. With ``init=FILE tune_map=CASE`` it fine-tunes those weights on one case
+(``tune_method=search`` by default: :mod:`uavswarm.algorithms.generalist.tuning`).
+``make generalist`` trains the shipped policy and copies its weights to
 ``uavswarm/data/generalist.pt``.
 """
 
@@ -37,6 +39,7 @@ def main(cfg: DictConfig) -> None:
         from torchrl.record.loggers import get_logger
 
         from uavswarm.algorithms.generalist.trainer import SUMMARY_FILE, WEIGHTS_FILE, GeneralistRun
+        from uavswarm.algorithms.generalist.tuning import SearchTuning
         from uavswarm.rl.run_lock import RunLock
 
         torch.set_num_threads(config.threads)
@@ -46,16 +49,23 @@ def main(cfg: DictConfig) -> None:
                 print(f"skipping: {out_dir / SUMMARY_FILE} exists (delete it to train again)")
                 return
             logger = get_logger("tensorboard", logger_name=str(out_dir), experiment_name="tensorboard")
-            run = GeneralistRun(config, out_dir, logger)
+            searching = config.tune_map and config.tune_method == "search"
+            run = (SearchTuning if searching else GeneralistRun)(config, out_dir, logger)
             if run.step:
-                print(f"resuming from step {run.step}")
+                print(f"resuming from {'round' if searching else 'step'} {run.step}")
             summary = run.run()
     except UavswarmError as error:
         exit_on_user_error(error)
-    print(
-        f"{summary['steps']} steps ({summary['transitions']} transitions) in {summary['seconds']:.0f} s; "
-        f"best validation: {summary['best_validation_actions_per_cell']:.3f} actions per free cell"
-    )
+    if searching:
+        print(
+            f"{summary['steps']} rounds in {summary['seconds']:.0f} s on {config.tune_map}: best flight "
+            f"{summary['best_total_actions']} actions, tuned greedy flight {summary['tuned_greedy_total_actions']}"
+        )
+    else:
+        print(
+            f"{summary['steps']} steps ({summary['transitions']} transitions) in {summary['seconds']:.0f} s; "
+            f"best validation: {summary['best_validation_actions_per_cell']:.3f} actions per free cell"
+        )
     print(f"weights: {out_dir / WEIGHTS_FILE}")
 
 

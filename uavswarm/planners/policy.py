@@ -2,17 +2,18 @@
 
 The greedy flight of the checkpoint's policy comes first (every valid move scored, the best
 taken; the fallback of :mod:`uavswarm.algorithms.generalist.policy` finishes any coverage the
-policy stalls on). With ``rollouts=K`` the search flies ``K`` more flights drawing moves from
-the softmax of the Q-values at the temperatures ``SEARCH_TEMPERATURES`` (0.05 to 1.5), from the
-stream ``seed``, until the ``K`` are flown or the time limit passes (a flight still in the air
-then is dropped), and keeps the flight with the fewest total actions (the greedy one on ties).
-On a map of up to :data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` free cells the
-flights fly one after another and every second one keeps a random start of the best flight so
-far and draws only the rest (:func:`~uavswarm.algorithms.generalist.policy.search_alone`); on a
-larger map they fly whole, side by side in batches (:func:`search_batch`: fewer flights the
-larger the map, so that a batch ends within seconds), flight ``i`` of a batch at temperature
-``SEARCH_TEMPERATURES[i mod 8]``. Given the seed and ``K``, and a time limit that is not
-reached, the plan is the same on every run.
+policy stalls on). With ``rollouts=K`` the search flies ``K`` more flights, from the stream
+``seed``, until the ``K`` are flown or the time limit passes (a flight still in the air then is
+dropped), and keeps the flight with the fewest total actions (the greedy one on ties). Moves are
+drawn from the softmax of the Q-values at the temperatures ``SEARCH_TEMPERATURES`` (0.05 to 1.5).
+On a map of up to :data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` free cells
+(:func:`~uavswarm.algorithms.generalist.policy.search_alone`) the flights fly eight at a time,
+from one distance matrix, in turn of three kinds: drawn whole; the best flight so far up to a
+random point, the rest drawn; the best flight with one move changed (every such change in turn,
+in a drawn order), the rest greedy. On a larger map they fly whole, side by side in batches
+(:func:`search_batch`: fewer flights the larger the map, so that a batch ends within seconds),
+flight ``i`` of a batch at temperature ``SEARCH_TEMPERATURES[i mod 8]``. Given the seed and
+``K``, and a time limit that is not reached, the plan is the same on every run.
 """
 
 from __future__ import annotations
@@ -24,8 +25,6 @@ from uavswarm.planners.grid import Deadline, Grid
 from uavswarm.task.maps import MOVES
 
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parents[1] / "data" / "generalist.pt"
-# the temperatures of a batch's flights, from nearly greedy to one action per unit of Q
-SEARCH_TEMPERATURES = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5)
 SEARCH_BATCH = 16
 SEARCH_BATCH_CELLS = 4096  # free cells x flights per batch at most (at least one flight)
 
@@ -49,7 +48,7 @@ def policy(
     """One walk per UAV from the policy's best flight, and what the plan's ``details`` record."""
     import torch
 
-    from uavswarm.algorithms.generalist.policy import flies_alone, fly_policy, search_alone
+    from uavswarm.algorithms.generalist.policy import SEARCH_TEMPERATURES, flies_alone, fly_policy, search_alone
 
     path = str(Path(checkpoint) if checkpoint else SHIPPED_CHECKPOINT)
     net = network(path)

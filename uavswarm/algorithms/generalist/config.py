@@ -9,6 +9,8 @@ from uavswarm.errors import UavswarmError
 from uavswarm.task.suite import case
 from uavswarm.validation import build, check_range, integer
 
+TUNE_METHODS = ("search", "dqn")
+
 
 @dataclass(frozen=True)
 class GeneralistConfig:
@@ -46,6 +48,11 @@ class GeneralistConfig:
     checkpoint_every: int
     init: str
     tune_map: str
+    tune_method: str
+    tune_rounds: int
+    tune_patience: int
+    tune_flights: int
+    tune_updates: int
     device: str
     threads: int
     progress: bool
@@ -65,7 +72,9 @@ def config_from_dict(values: dict) -> GeneralistConfig:
     for key in ("radius", "channels", "hidden", "batch_size", "update_every", "envs", "steps", "threads"):
         integer(getattr(cfg, key), key, 1)
     integer(cfg.buffer_size, "buffer_size", cfg.batch_size)
-    for key in ("learning_starts", "eval_every", "eval_maps", "checkpoint_every"):
+    for key in ("tune_rounds", "tune_flights", "tune_updates"):
+        integer(getattr(cfg, key), key, 1)
+    for key in ("learning_starts", "eval_every", "eval_maps", "checkpoint_every", "tune_patience"):
         integer(getattr(cfg, key), key, 0)
     check_range(cfg.lr, "lr", 0.0, 1.0, low_open=True)
     check_range(cfg.gamma, "gamma", 0.0, 1.0)
@@ -75,6 +84,8 @@ def config_from_dict(values: dict) -> GeneralistConfig:
     check_range(cfg.margin, "margin", 0.0, 1e6)
     for key in ("epsilon_start", "epsilon_end", "epsilon_fraction"):
         check_range(getattr(cfg, key), key, 0.0, 1.0)
+    if cfg.tune_method not in TUNE_METHODS:
+        raise UavswarmError(f"tune_method must be one of {', '.join(TUNE_METHODS)}, got {cfg.tune_method!r}")
     if cfg.tune_map:
         case(cfg.tune_map)  # an unknown case is one error line, before anything is built
     if cfg.init and not Path(cfg.init).is_file():

@@ -16,6 +16,7 @@ The matrix holds ``free_cells**2`` int16 entries; maps above :data:`MAX_FREE_CEL
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 
 import numpy as np
@@ -91,6 +92,13 @@ class WindowFlight:
         self.templates[:, 0] = self.win_on_free
         self._windows: dict[int, tuple] = {}
         self._near: np.ndarray | None = None
+
+    def twin(self) -> WindowFlight:
+        """Another flight of the same map, restarted, sharing this one's distance matrix and
+        window tables (they never change)."""
+        other = copy.copy(self)
+        other.restart()
+        return other
 
     def _window(self, here: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The window's free cells around ``here`` (a mask and their free-cell indices) and the
@@ -214,35 +222,64 @@ def fly(
     deadline: Callable[[], bool] | None = None,
     prefix: list[int] | None = None,
 ) -> tuple[list[int], int] | None:
-    """One flight of ``net`` from ``flight``'s starts (it is restarted first), beginning with
-    the actions of ``prefix`` (the start of an earlier flight, shorter than it) if given:
-    greedy (``temperature`` 0) or each move drawn from the softmax of the valid moves' Q-values
-    over ``temperature``, with the fallback after ``stall`` actions without a new cell. Its
-    actions and fallback moves, or ``None`` when ``budget`` actions do not cover the map or
-    ``deadline()`` comes true first."""
-    flight.restart()
-    actions: list[int] = []
-    fallback = 0
-    for action in prefix or []:  # the fallback took exactly the moves made while stalled
-        fallback += int(flight.streak[flight.turn] >= stall)
-        actions.append(action)
-        flight.step(action)
+    """One flight of ``net`` from ``flight``'s starts: :func:`fly_many` of one."""
+    return fly_many(net, [flight], stall, budget, [temperature], generator, deadline, [prefix])[0]
+
+
+def fly_many(
+    net: torch.nn.Module,
+    flights: list[WindowFlight],
+    stall: int,
+    budget: int,
+    temperatures: list[float],
+    generator: torch.Generator | None = None,
+    deadline: Callable[[], bool] | None = None,
+    prefixes: list[list[int] | None] | None = None,
+) -> list[tuple[list[int], int] | None]:
+    """Flights of ``net`` side by side, one per :class:`WindowFlight` of the same map (see
+    :meth:`WindowFlight.twin`), each restarted first and beginning with the actions of its prefix
+    (the start of an earlier flight, shorter than it) if given: greedy (temperature 0) or each
+    move drawn from the softmax of the valid moves' Q-values over the flight's temperature, with
+    the fallback after ``stall`` actions without a new cell. The network scores the acting UAV of
+    every flight still in the air in one call. Per flight its actions and fallback moves, or
+    ``None`` when ``budget`` actions do not cover the map or ``deadline()`` comes true first."""
+    prefixes = prefixes or [None] * len(flights)
+    actions: list[list[int]] = []
+    fallback = [0] * len(flights)
+    for k, (one, prefix) in enumerate(zip(flights, prefixes, strict=True)):
+        one.restart()
+        actions.append([])
+        for action in prefix or []:  # the fallback took exactly the moves made while stalled
+            fallback[k] += int(one.streak[one.turn] >= stall)
+            actions[k].append(action)
+            one.step(action)
+    results: list[tuple[list[int], int] | None] = [None] * len(flights)
+    flying = [k for k in range(len(flights)) if len(actions[k]) < budget]
     with torch.inference_mode():
-        for _ in range(budget - len(actions)):
+        while flying:
             if deadline is not None and deadline():
-                return None
-            window, scalars, valid = flight.observe()
-            q = net(torch.from_numpy(window)[None], torch.from_numpy(scalars)[None])[0].numpy()
-            q = np.where(valid, q, -np.inf).astype(np.float32)
-            if temperature > 0:
-                probs = torch.softmax(torch.from_numpy(q) / temperature, -1)
-                action = int(torch.multinomial(probs, 1, generator=generator))
-            else:
-                action = int(np.argmax(q))  # the first best, as torch's argmax
-            if flight.streak[flight.turn] >= stall:
-                action = flight.shortest_move()
-                fallback += 1
-            actions.append(action)
-            if flight.step(action):
-                return actions, fallback
-    return None
+                return results
+            seen = [flights[k].observe() for k in flying]
+            windows = torch.from_numpy(np.stack([w for w, _, _ in seen]))
+            scalars = torch.from_numpy(np.stack([s for _, s, _ in seen]))
+            valid = np.stack([v for _, _, v in seen])
+            q = np.where(valid, net(windows, scalars).numpy(), -np.inf).astype(np.float32)
+            chosen = q.argmax(axis=1)  # the first best, as torch's argmax
+            hot = [j for j, k in enumerate(flying) if temperatures[k] > 0]
+            if hot:
+                scale = torch.tensor([temperatures[flying[j]] for j in hot]).reshape(-1, 1)
+                probs = torch.softmax(torch.from_numpy(q[hot]) / scale, -1)
+                chosen[hot] = torch.multinomial(probs, 1, generator=generator)[:, 0].numpy()
+            still = []
+            for j, k in enumerate(flying):
+                one, action = flights[k], int(chosen[j])
+                if one.streak[one.turn] >= stall:
+                    action = one.shortest_move()
+                    fallback[k] += 1
+                actions[k].append(action)
+                if one.step(action):
+                    results[k] = (actions[k], fallback[k])
+                elif len(actions[k]) < budget:
+                    still.append(k)
+            flying = still
+    return results

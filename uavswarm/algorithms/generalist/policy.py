@@ -116,6 +116,14 @@ def flies_alone(layout: Map) -> bool:
     return layout.free_cells <= flight.MAX_FREE_CELLS
 
 
+# the temperatures of the search's flights, from nearly greedy to one action per unit of Q
+SEARCH_TEMPERATURES = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5)
+SEARCH_TOGETHER = 8  # flights in the air at once: one network call scores all their moves
+# what the search's flights do, in turn: drawn whole; the best flight's first t actions (t
+# uniform below its length), the rest drawn; the best flight with one move changed, the rest greedy
+SEARCH_KINDS = ("whole", "redraw", "branch")
+
+
 def search_alone(
     net: torch.nn.Module,
     layout: Map,
@@ -125,29 +133,64 @@ def search_alone(
     deadline: Callable[[], bool],
 ) -> tuple[Rollout, Rollout, int]:
     """``planner=policy``'s flights where :func:`flies_alone`, all from one distance matrix: the
-    greedy flight, then up to ``rollouts`` more, one after another, until ``deadline()``. Even
-    ones are drawn whole; odd ones keep the best flight's first ``t`` actions (``t`` uniform
-    below its length) and draw the rest. Flight ``i`` draws at temperature
-    ``temperatures[(i // 2) mod len]``. The greedy flight, the best flight and the flights flown."""
+    greedy flight, then up to ``rollouts`` more, :data:`SEARCH_TOGETHER` at a time, until
+    ``deadline()``. Flight ``i`` is of kind ``SEARCH_KINDS[i mod 3]``: drawn whole, or a redraw
+    of the best flight's end (each at temperature ``temperatures[(i // 3) mod len]``), or a
+    branch of the best flight (:func:`branches`, the next in turn) flown greedily after the
+    changed move. The best flight is the one with the fewest actions among those whose batch has
+    landed. The greedy flight, the best flight and the flights flown."""
     window = flight.WindowFlight(layout, net.radius)
     stall, budget = flight_budget(layout)
     flown = flight.fly(net, window, stall, budget)
     if flown is None:
         raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
     greedy = best = Rollout(*flown)
-    count = 1
-    for i in range(rollouts):
-        prefix = None
-        if i % 2:
-            prefix = best.actions[: int(torch.randint(len(best.actions), (1,), generator=generator))]
-        temperature = temperatures[(i // 2) % len(temperatures)]
-        done = flight.fly(net, window, stall, budget, temperature, generator, deadline, prefix)
-        if done is None:  # the time limit (the budget is never reached)
-            break
-        count += 1
-        if len(done[0]) < best.total_actions:
-            best = Rollout(*done)
-    return greedy, best, count
+    twins = [window] + [window.twin() for _ in range(SEARCH_TOGETHER - 1)]
+    pending = branches(window, best.actions, stall, generator)
+    count = started = 0
+    while started < rollouts and not deadline():
+        temps, prefixes = [], []
+        for i in range(started, min(started + len(twins), rollouts)):
+            kind = SEARCH_KINDS[i % len(SEARCH_KINDS)]
+            if kind == "branch" and pending:
+                t, move = pending.pop()
+                prefixes.append([*best.actions[:t], move])
+                temps.append(0.0)
+                continue
+            cut = int(torch.randint(len(best.actions), (1,), generator=generator)) if kind != "whole" else 0
+            prefixes.append(best.actions[:cut])
+            temps.append(temperatures[(i // len(SEARCH_KINDS)) % len(temperatures)])
+        started += len(temps)
+        landed = [
+            done
+            for done in flight.fly_many(net, twins[: len(temps)], stall, budget, temps, generator, deadline, prefixes)
+            if done
+        ]
+        count += len(landed)
+        shortest = min(landed, key=lambda done: len(done[0]), default=None)
+        if shortest is not None and len(shortest[0]) < best.total_actions:
+            best = Rollout(*shortest)
+            pending = branches(window, best.actions, stall, generator)
+    return greedy, best, count + 1
+
+
+def branches(
+    window: flight.WindowFlight, actions: list[int], stall: int, generator: torch.Generator
+) -> list[tuple[int, int]]:
+    """The one-move changes of the flight ``actions``, as ``(t, move)``: its first ``t`` actions,
+    then ``move``, another valid move of the acting UAV, for every ``t`` where that UAV is not
+    stalled (there the fallback decides), in an order drawn from ``generator`` (taken from the
+    end). Leaves ``window`` restarted."""
+    window.restart()
+    choices = []
+    for t, action in enumerate(actions):
+        if window.streak[window.turn] < stall:
+            valid = window.valid[window.pos[window.turn]]
+            choices += [(t, other) for other in range(len(valid)) if valid[other] and other != action]
+        window.step(action)
+    window.restart()
+    order = torch.randperm(len(choices), generator=generator).tolist()
+    return [choices[k] for k in order]
 
 
 def _fly_window(net, layout, rollouts, temperature, generator, stall, budget, deadline) -> list[Rollout]:

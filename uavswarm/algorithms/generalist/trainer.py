@@ -9,9 +9,10 @@ teacher's moves (:func:`margin_loss`; ``imitation`` weighs it, 0 is plain DQN). 
 policy flies the suite's validation maps (never the test maps) and the weights with the fewest
 total actions per free cell there are kept as ``generalist.pt``.
 
-Fine-tuning (``init=generalist.pt tune_map=CASE``): the same loop with every replica on the one
-suite case ``CASE`` (for example ``paper-9x9-3uav``), starting from the given weights; the
-weights whose greedy flight of that map is shortest are kept.
+DQN fine-tuning (``init=generalist.pt tune_map=CASE tune_method=dqn``): the same loop with every
+replica on the one suite case ``CASE`` (for example ``paper-9x9-3uav``), starting from the given
+weights; the weights whose greedy flight of that map is shortest are kept. The default
+fine-tuning, ``tune_method=search``, is :mod:`~uavswarm.algorithms.generalist.tuning`.
 
 Checkpoints (every ``checkpoint_every`` steps, and at SIGINT/SIGTERM) hold the whole state:
 networks, optimiser, exploration, replay memory, the replicas and the collector's next input,
@@ -124,6 +125,26 @@ def validation_score(net: WindowQNet, limit: int = 0, tune_map: str = "") -> tup
     return sum(r["per_cell"] for r in rows) / len(rows), rows
 
 
+def refuse_other_config(saved: dict, cfg: GeneralistConfig, path: Path) -> None:
+    """One error line when the checkpoint at ``path`` was written by another configuration than
+    ``cfg`` (the keys that change no result aside)."""
+    differ = [key for key, _, _ in config_differences(saved, asdict(cfg))]
+    differ = [k for k in differ if k not in ("progress", "checkpoint_every", "threads")]
+    if differ:
+        raise UavswarmError(
+            f"{path} was written by another configuration (differs in {', '.join(differ)}); "
+            "use another run directory or delete the checkpoint"
+        )
+
+
+def log_entry(logger, entry: dict) -> None:
+    """Every number of a history ``entry`` to the TensorBoard ``logger`` (if any) at its step."""
+    if logger is not None:
+        for key, value in entry.items():
+            if key != "step" and isinstance(value, (int, float)):
+                logger.log_scalar(key, value, step=entry["step"])
+
+
 class GeneralistRun:
     """One training run into ``out_dir``, resumed from its checkpoint when one is there."""
 
@@ -178,13 +199,7 @@ class GeneralistRun:
         }
 
     def load(self, state: dict) -> None:
-        differ = [key for key, _, _ in config_differences(state["config"], asdict(self.cfg))]
-        differ = [k for k in differ if k not in ("progress", "checkpoint_every", "threads")]
-        if differ:
-            raise UavswarmError(
-                f"{self.checkpoint_path} was written by another configuration (differs in {', '.join(differ)}); "
-                "use another run directory or delete the checkpoint"
-            )
+        refuse_other_config(state["config"], self.cfg, self.checkpoint_path)
         self.step, self.best, self.seconds = int(state["step"]), float(state["best"]), float(state["seconds"])
         self.history = list(state["history"])
         self.net.load_state_dict(state["net"])
@@ -205,10 +220,7 @@ class GeneralistRun:
 
     # ------------------------------------------------------------------ the loop
     def _log(self, entry: dict) -> None:
-        if self.logger is not None:
-            for key, value in entry.items():
-                if key != "step" and isinstance(value, (int, float)):
-                    self.logger.log_scalar(key, value, step=entry["step"])
+        log_entry(self.logger, entry)
 
     def evaluate(self) -> None:
         score, rows = validation_score(self.net, self.cfg.eval_maps, self.cfg.tune_map)

@@ -1,0 +1,107 @@
+"""The generalist fine-tuned on each paper case, beside its zero-shot plans: ``make generalist-tune``.
+
+``python -m uavswarm.planners.generalist_tuned [--runs outputs/generalist/tune] [--table
+docs/generalist/table.csv] [--out docs/generalist/tuned.md]`` reads the ``training.json`` of
+every fine-tuning run ``RUNS/<case>/`` (``python -m uavswarm.generalist init=... tune_map=<case>
+out=RUNS/<case>``) and the zero-shot figures of the same case from ``make generalist-table``'s
+``table.csv``, and writes per case: the optimum, the zero-shot greedy flight and search (10 s),
+the fine-tuned run's best flight and its tuned network's greedy flight, with ratios, rounds and
+seconds, and the target's count (at most 1.05 times the optimum within 5 minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+from statistics import mean
+
+from uavswarm.errors import UavswarmError, exit_on_user_error, one_line_parser_errors
+
+TARGET_RATIO = 1.05
+TARGET_SECONDS = 300.0
+
+
+def tuned_rows(runs: Path, table: Path) -> list[dict]:
+    """One row per paper case of ``table`` that has a finished run under ``runs``."""
+    if not table.is_file():
+        raise UavswarmError(f"{table}: no generalist table (run make generalist-table)")
+    with table.open(newline="") as file:
+        cases = list(csv.DictReader(file))
+    needed = {"case", "split", "reference", "policy_total", "policy+search_total"}
+    if not cases or not needed <= set(cases[0]):
+        raise UavswarmError(f"{table}: not a generalist table (it lacks {', '.join(sorted(needed))})")
+    rows = []
+    for case in cases:
+        summary = runs / case["case"] / "training.json"
+        if case["split"] != "paper" or not summary.is_file():
+            continue
+        run = json.loads(summary.read_text())
+        if run.get("tune_map") != case["case"]:
+            raise UavswarmError(f"{summary}: not a search fine-tuning run of {case['case']}")
+        reference = int(case["reference"])
+        rows.append(
+            {
+                "case": case["case"],
+                "optimum": reference,
+                "zero_shot": int(case["policy_total"]),
+                "zero_shot_search": int(case["policy+search_total"]),
+                "tuned_best": int(run["best_total_actions"]),
+                "tuned_greedy": int(run["tuned_greedy_total_actions"]),
+                "ratio": int(run["best_total_actions"]) / reference,
+                "rounds": int(run["steps"]),
+                "seconds": float(run["seconds"]),
+            }
+        )
+    if not rows:
+        raise UavswarmError(f"{runs}: no finished fine-tuning run of a paper case (run make generalist-tune)")
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    """The table, and the target's line."""
+    lines = [
+        "| case | optimum | zero-shot greedy | zero-shot search (10 s) | fine-tuned: best flight | its greedy flight "
+        "| ratio | rounds | seconds |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['case']} | {r['optimum']} | {r['zero_shot']} | {r['zero_shot_search']} | {r['tuned_best']} "
+            f"| {r['tuned_greedy']} | {r['ratio']:.3f} | {r['rounds']} | {r['seconds']:.0f} |"
+        )
+    met = [r for r in rows if r["ratio"] <= TARGET_RATIO + 1e-9 and r["seconds"] <= TARGET_SECONDS]
+    lines += [
+        "",
+        f"Within {TARGET_RATIO} times the optimum in at most {TARGET_SECONDS:.0f} s: {len(met)} of {len(rows)} cases; "
+        f"mean ratio {mean(r['ratio'] for r in rows):.3f} (zero-shot greedy "
+        f"{mean(r['zero_shot'] / r['optimum'] for r in rows):.3f}, search "
+        f"{mean(r['zero_shot_search'] / r['optimum'] for r in rows):.3f}); "
+        f"longest run {max(r['seconds'] for r in rows):.0f} s.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    """The command line (see the module docstring)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m uavswarm.planners.generalist_tuned", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--runs", type=Path, default=Path("outputs/generalist/tune"))
+    parser.add_argument("--table", type=Path, default=Path("docs/generalist/table.csv"))
+    parser.add_argument("--out", type=Path, default=Path("docs/generalist/tuned.md"))
+    one_line_parser_errors(parser)
+    args = parser.parse_args(argv)
+    try:
+        text = markdown(tuned_rows(args.runs, args.table))
+    except UavswarmError as error:
+        exit_on_user_error(error)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text)
+    print(text, end="")
+    print(f"table: {args.out}")
+
+
+if __name__ == "__main__":
+    main()
