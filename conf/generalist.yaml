@@ -34,7 +34,7 @@ init: ""                # weights to start from (a generalist.pt); "" = a fresh 
 tune_map: ""            # fine-tuning: a suite case (e.g. paper-9x9-3uav) to tune on; "" = random training maps
 tune_method: search     # search: rounds of planner=policy's search, its best flight imitated (tuning.py); dqn: the DQN loop on the one map
 tune_rounds: 12         # search fine-tuning: rounds at most ...
-tune_patience: 4        # ... stopping after this many in a row without a shorter flight (0: never)
+tune_patience: 0        # ... or stop after this many in a row without a shorter flight (0: never stop early)
 tune_flights: 1000      # flights of each round's search (no time limit: the same on every run)
 tune_updates: 100       # Adam steps (lr) of the large-margin loss (margin) on the best flight's states per round
 device: cpu             # cpu or cuda

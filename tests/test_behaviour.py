@@ -44,20 +44,57 @@ CASES = {
 }
 
 
+# textbook fidelity's training amplifies a last-bit difference in a loss into other actions
+CHAOTIC = ("textbook_local", "textbook_global")
+
+
 def run_case(name: str, out: Path) -> dict:
     cfg = make_config(*CASES[name])
     return train(cfg, out, learner(cfg.kind).algorithm_class())
 
 
+@pytest.fixture(scope="module")
+def results_of(tmp_path_factory):
+    """Each case's results (as written to results.json), trained once per test session."""
+    cache: dict[str, dict] = {}
+
+    def results(name: str) -> dict:
+        if name not in cache:
+            cache[name] = json.loads(json.dumps(run_case(name, tmp_path_factory.mktemp(name))))
+        return cache[name]
+
+    return results
+
+
+def without_losses(runs: list[dict]) -> list[dict]:
+    return [{**run, "episodes": [{k: v for k, v in e.items() if k != "loss"} for e in run["episodes"]]} for run in runs]
+
+
+def losses(runs: list[dict]) -> list[float]:
+    return [e["loss"] for run in runs for e in run["episodes"]]
+
+
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_training_matches_the_snapshot(name, tmp_path):
+def test_training_matches_the_snapshot(name, results_of):
+    """Every record exactly, the losses to 1%: float32 kernels of other CPUs round differently in
+    the last bits, which the updates carry into the losses (measured: 1e-8 relative in the
+    paper's learner, 8e-4 in the DQN's after 200 frames) and into nothing else. Textbook fidelity's
+    runs are compared only where ``proposed_local``'s losses are the snapshot's to the bit (a
+    CPU that rounds as the snapshot's did): elsewhere its training turns that rounding into
+    other actions."""
     expected = json.loads((DATA / f"{name}.json").read_text())
-    results = json.loads(json.dumps(run_case(name, tmp_path)))  # as written to results.json
-    assert results["runs"] == expected["runs"]
+    if name in CHAOTIC:
+        canary = json.loads((DATA / "proposed_local.json").read_text())
+        if losses(results_of("proposed_local")["runs"]) != losses(canary["runs"]):
+            pytest.skip("this CPU's float32 kernels round differently from the snapshot's, which textbook amplifies")
+    results = results_of(name)
+    assert without_losses(results["runs"]) == without_losses(expected["runs"])
+    assert losses(results["runs"]) == pytest.approx(losses(expected["runs"]), rel=1e-2)
     assert results["summary"] == expected["summary"]
     assert results["map"] == expected["map"]
-    assert results["config"].pop("algorithm") == expected["config"]["model"].pop("kind", "paper")
-    assert results["config"] == expected["config"]
+    config = dict(results["config"])
+    assert config.pop("algorithm") == expected["config"]["model"].pop("kind", "paper")
+    assert config == expected["config"]
 
 
 @pytest.mark.parametrize("planner", ["optimal", "greedy", "partition", "boustrophedon"])

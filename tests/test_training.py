@@ -37,8 +37,9 @@ def test_a_seed_alone_equals_the_same_seed_in_a_batch(tmp_path, mode):
     net_a, _ = load_swarm(out_a / "networks.pt")
     net_b, _ = load_swarm(out_b / "networks.pt")
     m = net_a.mlp.nets_per_seed
+    # the same updates, rounded apart by batched float32 kernels (up to 1.5e-4 on some CPUs, weights of 0.1-0.4)
     for pa, pb in zip(net_a.parameters(), net_b.parameters()):
-        assert torch.allclose(pa[0:m], pb[3 * m : 4 * m], atol=1e-5)
+        assert torch.allclose(pa[0:m], pb[3 * m : 4 * m], atol=1e-3)
     # and the other seeds really are different runs
     assert batched["runs"][0]["episodes"] != batched["runs"][3]["episodes"]
 
