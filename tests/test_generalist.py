@@ -392,7 +392,8 @@ def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_pat
     )
     batch = flight_states(layout, 5, summary["best_actions"])
     assert batch["teacher"].tolist() == summary["best_actions"]
-    assert float(margin_loss(run.net, batch, 0.8)) < float(margin_loss(start, batch, 0.8))
+    with torch.no_grad():
+        assert float(margin_loss(run.net, batch, 0.8)) < float(margin_loss(start, batch, 0.8))
     assert not (tmp_path / "a" / "checkpoint.pt").exists()
 
     def rounds(history):  # the history without the wall time
