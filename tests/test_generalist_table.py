@@ -99,6 +99,9 @@ def test_the_tuned_table_reads_each_run_beside_the_zero_shot_figures(tmp_path):
     (runs / "paper-5x5-1uav" / "training.json").write_text(json.dumps({**summary, "tune_map": "paper-6x6-1uav"}))
     with pytest.raises(UavswarmError, match="not a search fine-tuning run of paper-5x5-1uav"):
         tuned_rows(runs, table)
+    (runs / "paper-5x5-1uav" / "training.json").write_text("{not json")
+    with pytest.raises(UavswarmError, match="unreadable figures for paper-5x5-1uav"):
+        tuned_rows(runs, table)
     with pytest.raises(UavswarmError, match="no finished fine-tuning run"):
         tuned_rows(tmp_path / "none", table)
     done = subprocess.run(

@@ -168,16 +168,12 @@ def bench_search(net: torch.nn.Module, flights: int = 64) -> None:
         layout = generate_map(MapSpec(size, size, 0.15, "mixed", "corner", uavs, seed=0))
         figures = []
         for together in (policy.SEARCH_TOGETHER, 1):
-            saved, policy.SEARCH_TOGETHER = policy.SEARCH_TOGETHER, together
-            try:
-                generator = torch.Generator().manual_seed(0)
-                started = time.perf_counter()
-                _, best, flown = policy.search_alone(
-                    net, layout, flights, policy.SEARCH_TEMPERATURES, generator, lambda: False
-                )
-                figures.append((together, flown / (time.perf_counter() - started), best.total_actions))
-            finally:
-                policy.SEARCH_TOGETHER = saved
+            generator = torch.Generator().manual_seed(0)
+            started = time.perf_counter()
+            _, best, flown = policy.search_alone(
+                net, layout, flights, policy.SEARCH_TEMPERATURES, generator, lambda: False, together
+            )
+            figures.append((together, flown / (time.perf_counter() - started), best.total_actions))
         print(
             f"[search] {size}x{size} free={layout.free_cells} uavs={uavs} flights={flights}: "
             + ", ".join(f"{n} at a time {rate:,.0f} flights/s (best {best})" for n, rate, best in figures)

@@ -37,23 +37,26 @@ def tuned_rows(runs: Path, table: Path) -> list[dict]:
         summary = runs / case["case"] / "training.json"
         if case["split"] != "paper" or not summary.is_file():
             continue
-        run = json.loads(summary.read_text())
-        if run.get("tune_map") != case["case"]:
-            raise UavswarmError(f"{summary}: not a search fine-tuning run of {case['case']}")
-        reference = int(case["reference"])
-        rows.append(
-            {
-                "case": case["case"],
-                "optimum": reference,
-                "zero_shot": int(case["policy_total"]),
-                "zero_shot_search": int(case["policy+search_total"]),
-                "tuned_best": int(run["best_total_actions"]),
-                "tuned_greedy": int(run["tuned_greedy_total_actions"]),
-                "ratio": int(run["best_total_actions"]) / reference,
-                "rounds": int(run["steps"]),
-                "seconds": float(run["seconds"]),
-            }
-        )
+        try:
+            run = json.loads(summary.read_text())
+            if not isinstance(run, dict) or run.get("tune_map") != case["case"]:
+                raise UavswarmError(f"{summary}: not a search fine-tuning run of {case['case']}")
+            reference = int(case["reference"])
+            rows.append(
+                {
+                    "case": case["case"],
+                    "optimum": reference,
+                    "zero_shot": int(case["policy_total"]),
+                    "zero_shot_search": int(case["policy+search_total"]),
+                    "tuned_best": int(run["best_total_actions"]),
+                    "tuned_greedy": int(run["tuned_greedy_total_actions"]),
+                    "ratio": int(run["best_total_actions"]) / reference,
+                    "rounds": int(run["steps"]),
+                    "seconds": float(run["seconds"]),
+                }
+            )
+        except (ValueError, KeyError, TypeError) as error:  # JSONDecodeError is a ValueError
+            raise UavswarmError(f"{summary} or {table}: unreadable figures for {case['case']} ({error})") from None
     if not rows:
         raise UavswarmError(f"{runs}: no finished fine-tuning run of a paper case (run make generalist-tune)")
     return rows

@@ -131,9 +131,10 @@ def search_alone(
     temperatures: tuple[float, ...],
     generator: torch.Generator,
     deadline: Callable[[], bool],
+    together: int = SEARCH_TOGETHER,
 ) -> tuple[Rollout, Rollout, int]:
     """``planner=policy``'s flights where :func:`flies_alone`, all from one distance matrix: the
-    greedy flight, then up to ``rollouts`` more, :data:`SEARCH_TOGETHER` at a time, until
+    greedy flight, then up to ``rollouts`` more, ``together`` at a time, until
     ``deadline()``. Flight ``i`` is of kind ``SEARCH_KINDS[i mod 3]``: drawn whole, or a redraw
     of the best flight's end (each at temperature ``temperatures[(i // 3) mod len]``), or a
     branch of the best flight (:func:`branches`, the next in turn) flown greedily after the
@@ -145,7 +146,7 @@ def search_alone(
     if flown is None:
         raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
     greedy = best = Rollout(*flown)
-    twins = [window] + [window.twin() for _ in range(SEARCH_TOGETHER - 1)]
+    twins = [window] + [window.twin() for _ in range(together - 1)]
     pending = branches(window, best.actions, stall, generator)
     count = started = 0
     while started < rollouts and not deadline():

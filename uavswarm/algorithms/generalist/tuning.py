@@ -34,6 +34,7 @@ from uavswarm.algorithms.generalist.config import GeneralistConfig
 from uavswarm.algorithms.generalist.policy import (
     SEARCH_TEMPERATURES,
     Rollout,
+    flies_alone,
     fly_policy,
     save_weights,
     search_alone,
@@ -82,7 +83,7 @@ class SearchTuning:
         self.cfg, self.out_dir, self.logger = cfg, Path(out_dir), logger
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.layout = case(cfg.tune_map).layout()
-        if self.layout.free_cells > flight.MAX_FREE_CELLS:
+        if not flies_alone(self.layout):  # search_alone's maps
             raise UavswarmError(f"tune_method=search: {cfg.tune_map} has more than {flight.MAX_FREE_CELLS} free cells")
         self.net = make_net(cfg)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
