@@ -70,8 +70,15 @@ def without_losses(runs: list[dict]) -> list[dict]:
     return [{**run, "episodes": [{k: v for k, v in e.items() if k != "loss"} for e in run["episodes"]]} for run in runs]
 
 
-def losses(runs: list[dict]) -> list[float]:
+def losses(runs: list[dict]) -> list[float | None]:
     return [e["loss"] for run in runs for e in run["episodes"]]
+
+
+def assert_losses_close(actual: list[float | None], expected: list[float | None]) -> None:
+    """The same episodes without a loss (``None``: textbook's diverged ones), the rest to 1%."""
+    assert [a is None for a in actual] == [e is None for e in expected]
+    numbers = [a for a in actual if a is not None]
+    assert numbers == pytest.approx([e for e in expected if e is not None], rel=1e-2)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -89,7 +96,7 @@ def test_training_matches_the_snapshot(name, results_of):
             pytest.skip("this CPU's float32 kernels round differently from the snapshot's, which textbook amplifies")
     results = results_of(name)
     assert without_losses(results["runs"]) == without_losses(expected["runs"])
-    assert losses(results["runs"]) == pytest.approx(losses(expected["runs"]), rel=1e-2)
+    assert_losses_close(losses(results["runs"]), losses(expected["runs"]))
     assert results["summary"] == expected["summary"]
     assert results["map"] == expected["map"]
     config = dict(results["config"])
