@@ -27,11 +27,11 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)  ## create .venv and install the package with its dev tools
 
-test: $(STAMP)  ## the fast test suite (what CI runs)
-	$(PY) -m pytest
+test: $(STAMP)  ## the fast test suite (what CI runs), one worker per core
+	$(PY) -m pytest -n auto
 
 test-slow: $(STAMP)  ## the slow tests too
-	$(PY) -m pytest -m "slow or not slow"
+	$(PY) -m pytest -n auto -m "slow or not slow"
 
 train: $(STAMP)  ## the paper's system on 8x8, 2 UAVs, local networks, 5 seeds, 10 episodes (a few minutes)
 	$(PY) -m uavswarm.train map=8x8 uavs=2 mode=local episodes=10 $(ARGS)
@@ -78,8 +78,9 @@ generalist: $(STAMP)  ## train the generalist policy (resumable), then ship its 
 TUNE_DIR  ?= outputs/generalist/tune
 PAPER_CASES := $(foreach m,5x5 6x6 7x7 8x8 9x9,$(foreach u,1 2 3,paper-$(m)-$(u)uav))
 
-generalist-tune: $(STAMP)  ## fine-tune the shipped generalist on each paper case (search and imitation), then docs/generalist/tuned.md
+generalist-tune: $(STAMP)  ## fine-tune the shipped generalist on the paper's 25 configurations (search and imitation), then docs/generalist/tuned.md
 	for c in $(PAPER_CASES); do $(PY) -m uavswarm.generalist init=uavswarm/data/generalist.pt tune_map=$$c out=$(TUNE_DIR)/$$c $(ARGS) || exit 1; done
+	for c in $(filter-out %-1uav,$(PAPER_CASES)); do $(PY) -m uavswarm.generalist init=uavswarm/data/generalist.pt tune_map=$$c tune_mode=local out=$(TUNE_DIR)/$$c-local $(ARGS) || exit 1; done
 	$(PY) -m uavswarm.planners.generalist_tuned --runs $(TUNE_DIR)
 
 generalist-table: $(STAMP)  ## the policy beside the optimum and the heuristics on the test maps and paper cases (docs/generalist/table.md)

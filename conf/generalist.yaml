@@ -33,6 +33,7 @@ checkpoint_every: 5000  # steps between checkpoints (0: only at SIGINT/SIGTERM)
 init: ""                # weights to start from (a generalist.pt); "" = a fresh network (from seed)
 tune_map: ""            # fine-tuning: a suite case (e.g. paper-9x9-3uav) to tune on; "" = random training maps
 tune_method: search     # search: rounds of planner=policy's search, its best flight imitated (tuning.py); dqn: the DQN loop on the one map
+tune_mode: global       # search fine-tuning: global, the one shared network; local, a copy of it per UAV (the paper's modes)
 tune_rounds: 12         # search fine-tuning: rounds at most ...
 tune_patience: 0        # ... or stop after this many in a row without a shorter flight (0: never stop early)
 tune_flights: 1000      # flights of each round's search (no time limit: the same on every run)

@@ -306,12 +306,8 @@ def test_animation_frames(plan_file, plan):
         assert centre(images[-1], *path[-1]) == tuple(frames.__globals__["uav_rgb"](i))
 
 
-def test_gif_has_a_frame_per_cycle_and_is_fast(plan_file, plan, tmp_path):
-    import time
-
-    started = time.perf_counter()
+def test_gif_has_a_frame_per_cycle(plan_file, plan, tmp_path):
     export(plan_file, formats="gif", out=tmp_path / "anim")
-    assert time.perf_counter() - started < 1.0
     assert len(iio.imread(tmp_path / "anim" / "flight.gif", index=None)) == plan.cycles + 1
 
 

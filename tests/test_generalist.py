@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
 from uavswarm.algorithms.generalist.config import config_from_dict
 from uavswarm.algorithms.generalist.maps import TrainingMaps
-from uavswarm.algorithms.generalist.net import WindowQNet
+from uavswarm.algorithms.generalist.net import LocalQNets, WindowQNet
 from uavswarm.algorithms.generalist.policy import Rollout, fly_policy, load_weights, save_weights
 from uavswarm.algorithms.generalist.trainer import margin_loss
 from uavswarm.errors import UavswarmError
@@ -157,7 +158,8 @@ def base_values(**changes) -> dict:
     ("key", "value", "words"),
     [("max_size", 3, "at least"), ("gamma", 1.5, "gamma"), ("tune_map", "nope", "unknown suite case"),
      ("init", "/no/such.pt", "no such file"), ("envs", 0, "envs"), ("tune_method", "anneal", "tune_method"),
-     ("tune_flights", 0, "tune_flights")],
+     ("tune_flights", 0, "tune_flights"), ("tune_mode", "shared", "tune_mode"),
+     ("tune_mode", "local", "tune_map=CASE")],
 )  # fmt: skip
 def test_bad_config_is_one_error(key, value, words):
     with pytest.raises(UavswarmError, match=words):
@@ -274,7 +276,6 @@ def test_fields_of_dataclass_are_all_in_the_yaml():
 
 
 def test_teacher_moves_into_the_share_and_the_margin_loss_pulls_towards_it():
-    from tensordict import TensorDict
 
     layout = load_map("8x8", 3)
     env = TurnCoverageEnv(lambda k: layout, 1, 8, 8, 3)
@@ -294,7 +295,7 @@ def test_teacher_moves_into_the_share_and_the_margin_loss_pulls_towards_it():
             super().__init__()
             self.q = q
 
-        def forward(self, observation, scalars):
+        def forward(self, observation, scalars, uav=None):
             return self.q.expand(observation.shape[0], 4)
 
     batch = TensorDict(
@@ -429,3 +430,81 @@ def test_the_fine_tuning_command(tmp_path, checkpoint):
     assert load_weights(out / "generalist.pt")[0].settings() == {"radius": 5, "channels": 4, "hidden": 16}
     bad = generalist(*args[1:], f"out={tmp_path / 'bad'}")
     assert bad.returncode == 2 and "set init=FILE" in bad.stderr and bad.stderr.count("\n") == 1
+
+
+def test_local_networks_score_each_row_by_its_own_uav():
+    torch.manual_seed(0)
+    shared = WindowQNet(5, 4, 16)
+    local = LocalQNets.from_shared(shared, 3)
+    observation, scalars = torch.rand(7, N_PLANES, 11, 11), torch.rand(7, 5)
+    uav = torch.tensor([0, 2, 1, 1, 0, 2, 2])
+    with torch.no_grad():
+        assert torch.allclose(local(observation, scalars, uav), shared(observation, scalars), atol=1e-6)
+        for p in local.nets[1].parameters():
+            p.add_(0.1)
+        q = local(observation, scalars, uav)
+        for row, u in enumerate(uav.tolist()):
+            alone = local(observation[row : row + 1], scalars[row : row + 1], uav[row : row + 1])
+            assert torch.allclose(q[row], alone[0], atol=1e-6)
+            assert torch.allclose(q[row], shared(observation[row], scalars[row]), atol=1e-6) == (u != 1)
+    with pytest.raises(ValueError, match="acting UAV"):
+        local(observation, scalars)
+    batch = TensorDict(
+        {"observation": observation, "scalars": scalars, "action_mask": torch.ones(7, 4, dtype=torch.bool),
+         "teacher": torch.zeros(7, dtype=torch.long), "uav": torch.zeros(7, dtype=torch.long)}, batch_size=[7],
+    )  # fmt: skip
+    margin_loss(local, batch, 0.8).backward()  # only UAV 0's states: only its network learns
+    assert all(p.grad is not None for p in local.nets[0].parameters())
+    assert all(p.grad is None for net in local.nets[1:] for p in net.parameters())
+    local.zero_grad(set_to_none=True)
+    batch["uav"] = uav
+    margin_loss(local, batch, 0.8).backward()  # each network's gradient: from its own rows alone
+    for u, net in enumerate(local.nets):
+        rows = uav == u
+        alone = margin_loss(net, batch[rows], 0.8) * int(rows.sum()) / len(uav)
+        expected = torch.autograd.grad(alone, list(net.parameters()))
+        for p, g in zip(net.parameters(), expected, strict=True):
+            assert torch.allclose(p.grad, g, atol=1e-6)
+    with pytest.raises(ValueError, match=r"must lie in 0\.\.2"):
+        local(observation, scalars, torch.full((7,), 3))
+
+
+def test_local_fine_tuning_starts_as_the_generalist_and_plans_only_its_swarm(tmp_path, checkpoint):
+    """tune_mode=local: a network per UAV, each a copy of the generalist (so its first search flies
+    the generalist's greedy flight), each then imitating its own UAV's moves; the kept weights
+    load as the per-UAV networks and refuse a map with another number of UAVs."""
+    from uavswarm.algorithms.generalist.tuning import SearchTuning
+
+    values = base_values(init=str(checkpoint), tune_map="paper-6x6-3uav", tune_mode="local", tune_rounds=2,
+                         tune_flights=6, tune_updates=40)  # fmt: skip
+    layout = case("paper-6x6-3uav").layout()
+    generalist, _ = load_weights(checkpoint)
+    run = SearchTuning(config_from_dict(values), tmp_path / "local")
+    assert isinstance(run.net, LocalQNets) and run.net.uavs == 3
+    assert fly_policy(run.net, layout)[0] == fly_policy(generalist, layout)[0]
+    summary = run.run()
+    assert summary["history"][0]["search_greedy_total_actions"] == fly_policy(generalist, layout)[0].total_actions
+    flown = replay(layout, [summary["best_actions"][i::3] for i in range(3)])
+    assert flown.covered and flown.total_actions == summary["best_total_actions"]
+    kept, _ = load_weights(tmp_path / "local" / "generalist.pt")
+    assert isinstance(kept, LocalQNets) and kept.settings() == {"uavs": 3, "radius": 5, "channels": 4, "hidden": 16}
+    assert fly_policy(kept, layout)[0].total_actions == summary["tuned_greedy_total_actions"]
+    start = dict(generalist.named_parameters())
+    for net in run.net.nets:  # every UAV's network learnt from its own moves
+        assert any(not torch.equal(p, start[k]) for k, p in net.named_parameters())
+    plan = make_plan(layout, "policy", checkpoint=str(tmp_path / "local" / "generalist.pt"), rollouts=4, seed=1)
+    assert plan.covered and plan.total_actions <= summary["tuned_greedy_total_actions"]
+    with pytest.raises(UavswarmError, match="each of 3 UAVs"):
+        make_plan(load_map("6x6", 2), "policy", checkpoint=str(tmp_path / "local" / "generalist.pt"))
+    with pytest.raises(UavswarmError, match="start from a shared one"):  # the copies are not a generalist
+        SearchTuning(config_from_dict({**values, "init": str(tmp_path / "local" / "generalist.pt")}), tmp_path / "x")
+
+
+def test_a_checkpoint_from_before_tune_mode_resumes_as_the_shared_network(tmp_path):
+    from uavswarm.algorithms.generalist.trainer import refuse_other_config
+
+    cfg = config_from_dict(base_values(tune_map="paper-6x6-3uav", init=""))
+    saved = {k: v for k, v in dataclasses.asdict(cfg).items() if k != "tune_mode"}
+    refuse_other_config(saved, cfg, tmp_path / "checkpoint.pt")  # global: the same run
+    with pytest.raises(UavswarmError, match="differs in tune_mode"):
+        refuse_other_config(saved, dataclasses.replace(cfg, tune_mode="local"), tmp_path / "checkpoint.pt")

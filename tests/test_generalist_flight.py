@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm.algorithms.generalist import flight
-from uavswarm.algorithms.generalist.net import WindowQNet
+from uavswarm.algorithms.generalist import flight, policy
+from uavswarm.algorithms.generalist.net import LocalQNets, WindowQNet
 from uavswarm.algorithms.generalist.policy import branches, flight_budget, fly_policy
 from uavswarm.task.generator import MapSpec, generate_map
 from uavswarm.task.maps import MOVES, load_map, make_map
@@ -85,6 +85,30 @@ def test_the_fast_flight_is_the_environments_flight(monkeypatch, seed):
     assert any(f.fallback_moves > 0 for f in fast)
 
 
+def per_uav_networks(shared: WindowQNet, uavs: int) -> LocalQNets:
+    """A network per UAV, each ``shared`` moved by its own amount (UAV 0's not at all)."""
+    local = LocalQNets.from_shared(shared, uavs).eval()
+    with torch.no_grad():
+        for u, one in enumerate(local.nets):
+            for p in one.parameters():
+                p.add_(0.05 * u * torch.randn_like(p))
+    return local
+
+
+def test_a_network_per_uav_flies_each_uav_by_its_own_network(monkeypatch):
+    """With a network per UAV, the fast flight (which moves flights by turns of the acting UAV)
+    is the environment's (which asks the environment whose turn it is), and it is not the shared
+    network's flight: every UAV is flown by its own network."""
+    torch.manual_seed(0)
+    shared = WindowQNet(5, 8, 32).eval()
+    local = per_uav_networks(shared, 4)
+    layout = generate_map(MapSpec(10, 12, 0.2, "mixed", "corner", 4, seed=0))
+    fast = fly_policy(local, layout)[0]
+    monkeypatch.setattr(flight, "MAX_FREE_CELLS", 0)  # every map flies in the environment
+    assert fly_policy(local, layout)[0] == fast
+    assert fast != fly_policy(shared, layout)[0]
+
+
 def untrained_greedy_flight():
     """An untrained network (it stalls, so the fallback flies too), 8x8 with 2 UAVs, its window
     flight, stall and budget, and its greedy flight."""
@@ -111,12 +135,16 @@ def test_a_flight_from_a_prefix_continues_it():
     assert flight.fly(net, window, stall, budget, deadline=lambda: True) is None
 
 
-def test_flights_side_by_side_are_the_flights_one_by_one():
+@pytest.mark.parametrize("per_uav", [False, True], ids=["shared", "local"])
+def test_flights_side_by_side_are_the_flights_one_by_one(per_uav):
     """fly_many over twins of one map: greedy, each flight is the one fly gives alone, whatever
     its prefix and whatever the others do; drawn, every flight covers the map and the same
-    generator seed draws the same flights."""
+    generator seed draws the same flights. With a network per UAV too, whose flights side by side
+    move by turns of their acting UAV (the prefixes leave them at different UAVs' turns)."""
     torch.manual_seed(0)
     net = WindowQNet(5, 8, 32).eval()
+    if per_uav:
+        net = per_uav_networks(net, 4)
     layout = generate_map(MapSpec(10, 12, 0.2, "mixed", "corner", 4, seed=0))
     window = flight.WindowFlight(layout, 5)
     stall, budget = flight_budget(layout)
@@ -132,6 +160,42 @@ def test_flights_side_by_side_are_the_flights_one_by_one():
     for actions, _ in drawn:
         flown = replay(layout, [actions[i::4] for i in range(4)])
         assert flown.covered and flown.total_actions == len(actions)
+
+
+def test_a_bound_gives_up_only_the_flights_that_cannot_land_below_it():
+    """Every action covers at most one cell: a flight of L actions lands under any bound above L
+    and is given up under a bound of L or less, from its start or from a prefix."""
+    net, layout, window, stall, budget, (actions, fallback) = untrained_greedy_flight()
+    L = len(actions)
+    for prefix in (None, actions[: L // 2]):
+        assert flight.fly_many(net, [window], stall, budget, [0.0], prefixes=[prefix], bound=L + 1) == [
+            (actions, fallback)
+        ]
+        assert flight.fly_many(net, [window], stall, budget, [0.0], prefixes=[prefix], bound=L) == [None]
+    # a bound of the free cells gives up a flight at its first move that covers nothing
+    assert flight.fly_many(net, [window], stall, budget, [0.0], bound=layout.free_cells) == [None]
+
+
+def test_the_search_stops_at_a_flight_that_wastes_no_action():
+    """A corridor flown east from its west end: the greedy flight covers a cell with every action,
+    so no flight can be shorter and the search flies no other; on a map where the greedy flight
+    wastes moves it flies them all."""
+
+    class East(torch.nn.Module):
+        per_uav, radius = False, 5
+
+        def forward(self, observation, scalars, uav=None):
+            return torch.tensor([0.0, 1.0, 0.0, 0.0]).expand(observation.shape[0], 4)
+
+    corridor = make_map("corridor", ["......"], 1, [[0, 0]])
+    never = lambda: False  # noqa: E731
+    greedy, best, flown = policy.search_alone(East(), corridor, 50, (0.5,), torch.Generator().manual_seed(0), never)
+    assert greedy == best and best.total_actions == 5 and flown == 1
+    torch.manual_seed(0)
+    net = WindowQNet(5, 8, 32).eval()
+    layout = load_map("8x8", 2)
+    greedy, best, flown = policy.search_alone(net, layout, 20, (0.5,), torch.Generator().manual_seed(0), never)
+    assert flown == 21 and best.total_actions <= greedy.total_actions
 
 
 def test_branches_change_one_move_of_the_flight_where_the_policy_decides():

@@ -91,11 +91,23 @@ def test_the_tuned_table_reads_each_run_beside_the_zero_shot_figures(tmp_path):
         summary = {"tune_map": name, "best_total_actions": best, "tuned_greedy_total_actions": greedy,
                    "steps": 5, "seconds": seconds}  # fmt: skip
         (runs / name / "training.json").write_text(json.dumps(summary))
+    local = runs / "paper-8x8-3uav-local"
+    local.mkdir()
+    (local / "training.json").write_text(json.dumps({**summary, "best_total_actions": 66, "seconds": 150.0,
+                                                     "config": {"tune_mode": "local"}}))  # fmt: skip
     rows = tuned_rows(runs, table)
-    assert [r["case"] for r in rows] == ["paper-5x5-1uav", "paper-8x8-3uav"]
+    assert [(r["case"], r["mode"]) for r in rows] == [
+        ("paper-5x5-1uav", "any"), ("paper-8x8-3uav", "global"), ("paper-8x8-3uav", "local")
+    ]  # fmt: skip
     assert rows[1]["ratio"] == pytest.approx(71 / 64) and rows[1]["zero_shot_search"] == 76
+    assert rows[2]["ratio"] == pytest.approx(66 / 64) and rows[2]["tuned_best"] == 66
     text = markdown(rows)
-    assert "at most 300 s: 1 of 2 cases" in text and f"mean ratio {(1 + 71 / 64) / 2:.3f}" in text
+    assert "at most 300 s: 2 of 3 runs" in text and f"mean ratio {(1 + 71 / 64 + 66 / 64) / 3:.3f}" in text
+    assert "| paper-8x8-3uav | local | 64 | 78 | 76 | 66 | 72 | 1.031 | 5 | 150 |" in text
+    (local / "training.json").write_text(json.dumps({**summary, "config": {"tune_mode": "global"}}))
+    with pytest.raises(UavswarmError, match="not a tune_mode=local run"):
+        tuned_rows(runs, table)
+    (local / "training.json").unlink()
     (runs / "paper-5x5-1uav" / "training.json").write_text(json.dumps({**summary, "tune_map": "paper-6x6-1uav"}))
     with pytest.raises(UavswarmError, match="not a search fine-tuning run of paper-5x5-1uav"):
         tuned_rows(runs, table)

@@ -6,7 +6,9 @@ every fine-tuning run ``RUNS/<case>/`` (``python -m uavswarm.generalist init=...
 out=RUNS/<case>``) and the zero-shot figures of the same case from ``make generalist-table``'s
 ``table.csv``, and writes per case: the optimum, the zero-shot greedy flight and search (10 s),
 the fine-tuned run's best flight and its tuned network's greedy flight, with ratios, rounds and
-seconds, and the target's count (at most 1.05 times the optimum within 5 minutes).
+seconds, and the target's count (at most 1.05 times the optimum within 5 minutes). A case tuned
+with ``tune_mode=local`` too (``out=RUNS/<case>-local``) has a second row: the paper's 25
+configurations are its 5 one-UAV cases and its 10 cases of 2-3 UAVs in both modes.
 """
 
 from __future__ import annotations
@@ -18,13 +20,41 @@ from pathlib import Path
 from statistics import mean
 
 from uavswarm.errors import UavswarmError, exit_on_user_error, one_line_parser_errors
+from uavswarm.task.suite import case as suite_case
 
 TARGET_RATIO = 1.05
 TARGET_SECONDS = 300.0
+LOCAL_SUFFIX = "-local"  # RUNS/<case>-local: the case fine-tuned with tune_mode=local
+
+
+def tuned_row(case: dict, mode: str, summary: Path, table: Path) -> dict:
+    """The figures of the finished run ``summary`` of ``case`` (a row of ``table``) in ``mode``."""
+    try:
+        run = json.loads(summary.read_text())
+        if not isinstance(run, dict) or run.get("tune_map") != case["case"]:
+            raise UavswarmError(f"{summary}: not a search fine-tuning run of {case['case']}")
+        if run.get("config", {}).get("tune_mode", "global") != ("global" if mode == "any" else mode):
+            raise UavswarmError(f"{summary}: not a tune_mode={mode} run (a {mode} run's folder)")
+        reference = int(case["reference"])
+        return {
+            "case": case["case"],
+            "mode": mode,
+            "optimum": reference,
+            "zero_shot": int(case["policy_total"]),
+            "zero_shot_search": int(case["policy+search_total"]),
+            "tuned_best": int(run["best_total_actions"]),
+            "tuned_greedy": int(run["tuned_greedy_total_actions"]),
+            "ratio": int(run["best_total_actions"]) / reference,
+            "rounds": int(run["steps"]),
+            "seconds": float(run["seconds"]),
+        }
+    except (ValueError, KeyError, TypeError, AttributeError) as error:  # JSONDecodeError is a ValueError
+        raise UavswarmError(f"{summary} or {table}: unreadable figures for {case['case']} ({error})") from None
 
 
 def tuned_rows(runs: Path, table: Path) -> list[dict]:
-    """One row per paper case of ``table`` that has a finished run under ``runs``."""
+    """One row per paper case of ``table`` and mode that has a finished run under ``runs``:
+    ``RUNS/<case>`` (``tune_mode=global``) and ``RUNS/<case>-local`` (``tune_mode=local``)."""
     if not table.is_file():
         raise UavswarmError(f"{table}: no generalist table (run make generalist-table)")
     with table.open(newline="") as file:
@@ -34,29 +64,16 @@ def tuned_rows(runs: Path, table: Path) -> list[dict]:
         raise UavswarmError(f"{table}: not a generalist table (it lacks {', '.join(sorted(needed))})")
     rows = []
     for case in cases:
-        summary = runs / case["case"] / "training.json"
-        if case["split"] != "paper" or not summary.is_file():
+        if case["split"] != "paper":
             continue
-        try:
-            run = json.loads(summary.read_text())
-            if not isinstance(run, dict) or run.get("tune_map") != case["case"]:
-                raise UavswarmError(f"{summary}: not a search fine-tuning run of {case['case']}")
-            reference = int(case["reference"])
-            rows.append(
-                {
-                    "case": case["case"],
-                    "optimum": reference,
-                    "zero_shot": int(case["policy_total"]),
-                    "zero_shot_search": int(case["policy+search_total"]),
-                    "tuned_best": int(run["best_total_actions"]),
-                    "tuned_greedy": int(run["tuned_greedy_total_actions"]),
-                    "ratio": int(run["best_total_actions"]) / reference,
-                    "rounds": int(run["steps"]),
-                    "seconds": float(run["seconds"]),
-                }
-            )
-        except (ValueError, KeyError, TypeError) as error:  # JSONDecodeError is a ValueError
-            raise UavswarmError(f"{summary} or {table}: unreadable figures for {case['case']} ({error})") from None
+        if suite_case(case["case"]).uavs == 1:  # one UAV: both modes are the one network
+            runs_of_case = [("any", runs / case["case"])]
+        else:
+            runs_of_case = [("global", runs / case["case"]), ("local", runs / f"{case['case']}{LOCAL_SUFFIX}")]
+        for mode, folder in runs_of_case:
+            summary = folder / "training.json"
+            if summary.is_file():
+                rows.append(tuned_row(case, mode, summary, table))
     if not rows:
         raise UavswarmError(f"{runs}: no finished fine-tuning run of a paper case (run make generalist-tune)")
     return rows
@@ -65,19 +82,19 @@ def tuned_rows(runs: Path, table: Path) -> list[dict]:
 def markdown(rows: list[dict]) -> str:
     """The table, and the target's line."""
     lines = [
-        "| case | optimum | zero-shot greedy | zero-shot search (10 s) | fine-tuned: best flight | its greedy flight "
-        "| ratio | rounds | seconds |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| case | mode | optimum | zero-shot greedy | zero-shot search (10 s) | fine-tuned: best flight "
+        "| its greedy flight | ratio | rounds | seconds |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['case']} | {r['optimum']} | {r['zero_shot']} | {r['zero_shot_search']} | {r['tuned_best']} "
-            f"| {r['tuned_greedy']} | {r['ratio']:.3f} | {r['rounds']} | {r['seconds']:.0f} |"
+            f"| {r['case']} | {r['mode']} | {r['optimum']} | {r['zero_shot']} | {r['zero_shot_search']} "
+            f"| {r['tuned_best']} | {r['tuned_greedy']} | {r['ratio']:.3f} | {r['rounds']} | {r['seconds']:.0f} |"
         )
     met = [r for r in rows if r["ratio"] <= TARGET_RATIO + 1e-9 and r["seconds"] <= TARGET_SECONDS]
     lines += [
         "",
-        f"Within {TARGET_RATIO} times the optimum in at most {TARGET_SECONDS:.0f} s: {len(met)} of {len(rows)} cases; "
+        f"Within {TARGET_RATIO} times the optimum in at most {TARGET_SECONDS:.0f} s: {len(met)} of {len(rows)} runs; "
         f"mean ratio {mean(r['ratio'] for r in rows):.3f} (zero-shot greedy "
         f"{mean(r['zero_shot'] / r['optimum'] for r in rows):.3f}, search "
         f"{mean(r['zero_shot_search'] / r['optimum'] for r in rows):.3f}); "

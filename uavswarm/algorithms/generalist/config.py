@@ -10,6 +10,7 @@ from uavswarm.task.suite import case
 from uavswarm.validation import build, check_range, integer
 
 TUNE_METHODS = ("search", "dqn")
+TUNE_MODES = ("global", "local")
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,7 @@ class GeneralistConfig:
     init: str
     tune_map: str
     tune_method: str
+    tune_mode: str
     tune_rounds: int
     tune_patience: int
     tune_flights: int
@@ -86,6 +88,14 @@ def config_from_dict(values: dict) -> GeneralistConfig:
         check_range(getattr(cfg, key), key, 0.0, 1.0)
     if cfg.tune_method not in TUNE_METHODS:
         raise UavswarmError(f"tune_method must be one of {', '.join(TUNE_METHODS)}, got {cfg.tune_method!r}")
+    if cfg.tune_mode not in TUNE_MODES:
+        raise UavswarmError(f"tune_mode must be one of {', '.join(TUNE_MODES)}, got {cfg.tune_mode!r}")
+    if cfg.tune_mode == "local" and not (cfg.tune_map and cfg.tune_method == "search"):
+        raise UavswarmError(
+            "tune_mode=local (a network per UAV) is a search fine-tuning: set tune_map=CASE, tune_method=search"
+        )
+    if cfg.tune_map and cfg.tune_method == "search" and cfg.device != "cpu":
+        raise UavswarmError(f"tune_method=search flies its flights on the CPU: set device=cpu, got {cfg.device!r}")
     if cfg.tune_map:
         case(cfg.tune_map)  # an unknown case is one error line, before anything is built
     if cfg.init and not Path(cfg.init).is_file():

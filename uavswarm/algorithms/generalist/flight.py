@@ -235,14 +235,18 @@ def fly_many(
     generator: torch.Generator | None = None,
     deadline: Callable[[], bool] | None = None,
     prefixes: list[list[int] | None] | None = None,
+    bound: int | None = None,
 ) -> list[tuple[list[int], int] | None]:
     """Flights of ``net`` side by side, one per :class:`WindowFlight` of the same map (see
     :meth:`WindowFlight.twin`), each restarted first and beginning with the actions of its prefix
     (the start of an earlier flight, shorter than it) if given: greedy (temperature 0) or each
     move drawn from the softmax of the valid moves' Q-values over the flight's temperature, with
     the fallback after ``stall`` actions without a new cell. The network scores the acting UAV of
-    every flight still in the air in one call. Per flight its actions and fallback moves, or
-    ``None`` when ``budget`` actions do not cover the map or ``deadline()`` comes true first."""
+    every flight still in the air in one call (a network per UAV: of every flight where the same
+    UAV acts). Per flight its actions and fallback moves, or ``None`` when ``budget`` actions do
+    not cover the map, when ``deadline()`` comes true first, or, given a ``bound``, as soon as
+    its actions and the cells it has yet to cover add up to ``bound``: an action covers at most
+    one cell, so it cannot land in fewer actions (a search's best flight so far is its bound)."""
     prefixes = prefixes or [None] * len(flights)
     actions: list[list[int]] = []
     fallback = [0] * len(flights)
@@ -253,25 +257,40 @@ def fly_many(
             fallback[k] += int(one.streak[one.turn] >= stall)
             actions[k].append(action)
             one.step(action)
+
+    def hopeless(k: int) -> bool:
+        flown = len(actions[k])
+        return flown >= budget or (bound is not None and flown + flights[k].left >= bound)
+
     results: list[tuple[list[int], int] | None] = [None] * len(flights)
-    flying = [k for k in range(len(flights)) if len(actions[k]) < budget]
+    flying = [k for k in range(len(flights)) if not hopeless(k)]
+    phase = 0
     with torch.inference_mode():
         while flying:
             if deadline is not None and deadline():
                 return results
-            seen = [flights[k].observe() for k in flying]
+            acting, uav = flying, None
+            if net.per_uav:
+                # a network per UAV: only the flights where UAV `phase` acts move, so that after
+                # one round of phases all of them act in step and each step is one network call
+                acting = [k for k in flying if flights[k].turn == phase]
+                uav = torch.full((len(acting),), phase)
+                phase = (phase + 1) % flights[0].n
+                if not acting:
+                    continue
+            seen = [flights[k].observe() for k in acting]
             windows = torch.from_numpy(np.stack([w for w, _, _ in seen]))
             scalars = torch.from_numpy(np.stack([s for _, s, _ in seen]))
             valid = np.stack([v for _, _, v in seen])
-            q = np.where(valid, net(windows, scalars).numpy(), -np.inf).astype(np.float32)
+            q = np.where(valid, net(windows, scalars, uav).numpy(), -np.inf).astype(np.float32)
             chosen = q.argmax(axis=1)  # the first best, as torch's argmax
-            hot = [j for j, k in enumerate(flying) if temperatures[k] > 0]
+            hot = [j for j, k in enumerate(acting) if temperatures[k] > 0]
             if hot:
-                scale = torch.tensor([temperatures[flying[j]] for j in hot]).reshape(-1, 1)
+                scale = torch.tensor([temperatures[acting[j]] for j in hot]).reshape(-1, 1)
                 probs = torch.softmax(torch.from_numpy(q[hot]) / scale, -1)
                 chosen[hot] = torch.multinomial(probs, 1, generator=generator)[:, 0].numpy()
-            still = []
-            for j, k in enumerate(flying):
+            ended = set()
+            for j, k in enumerate(acting):
                 one, action = flights[k], int(chosen[j])
                 if one.streak[one.turn] >= stall:
                     action = one.shortest_move()
@@ -279,7 +298,8 @@ def fly_many(
                 actions[k].append(action)
                 if one.step(action):
                     results[k] = (actions[k], fallback[k])
-                elif len(actions[k]) < budget:
-                    still.append(k)
-            flying = still
+                    ended.add(k)
+                elif hopeless(k):
+                    ended.add(k)
+            flying = [k for k in flying if k not in ended]
     return results

@@ -2,8 +2,9 @@
 
 Input: the ``[B, C, K, K]`` window and ``[B, S]`` scalars of :mod:`uavswarm.task.turns`;
 output: ``[B, 4]`` Q-values of the four moves. The window has the same size on every map, so the
-weights do not depend on the map's size or the number of UAVs; what lies beyond the window
-reaches the network through the distance planes.
+weights of :class:`WindowQNet` do not depend on the map's size or the number of UAVs; what lies
+beyond the window reaches the network through the distance planes. :class:`LocalQNets` holds one
+such network per UAV of one swarm (fine-tuning's ``tune_mode=local``).
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ class WindowQNet(nn.Module):
         hidden: width of the MLP's hidden layer.
     """
 
+    per_uav = False  # one set of weights for every UAV: forward ignores which UAV acts
+
     def __init__(self, radius: int, channels: int, hidden: int):
         super().__init__()
         self.radius, self.channels, self.hidden = radius, channels, hidden
@@ -42,7 +45,10 @@ class WindowQNet(nn.Module):
         # the weighted layers, for forward (a plain tuple: not registered twice in the state dict)
         self.layers = (self.conv[0], self.conv[2], self.conv[4], self.head[0], self.head[2])
 
-    def forward(self, observation: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, observation: torch.Tensor, scalars: torch.Tensor, uav: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Q-values ``[..., 4]``; ``uav`` (which UAV acts) is ignored: every UAV shares these weights."""
         # the layers' functional forms: the same operations as calling the modules, at half the
         # per-call cost, which is most of a one-window forward pass (a plan's greedy flight)
         c1, c2, c3, h1, h2 = self.layers
@@ -58,3 +64,52 @@ class WindowQNet(nn.Module):
     def settings(self) -> dict:
         """The constructor's arguments, saved beside the weights."""
         return {"radius": self.radius, "channels": self.channels, "hidden": self.hidden}
+
+
+class LocalQNets(nn.Module):
+    """One :class:`WindowQNet` per UAV: the paper's local mode, for fine-tuning on one map.
+
+    Row ``i`` of a batch is scored by the network of UAV ``uav[i]``. :meth:`from_shared` makes
+    every UAV's network a copy of the generalist, so before any update it flies as the generalist.
+
+    Args:
+        uavs: the number of UAVs (networks).
+        radius, channels, hidden: as :class:`WindowQNet`'s.
+    """
+
+    per_uav = True  # forward needs the acting UAV of every row
+
+    def __init__(self, uavs: int, radius: int, channels: int, hidden: int):
+        super().__init__()
+        self.uavs, self.radius = uavs, radius
+        self.nets = nn.ModuleList(WindowQNet(radius, channels, hidden) for _ in range(uavs))
+
+    @classmethod
+    def from_shared(cls, shared: WindowQNet, uavs: int) -> LocalQNets:
+        """``uavs`` copies of ``shared``'s weights."""
+        local = cls(uavs, **shared.settings()).to(next(shared.parameters()).device)
+        for net in local.nets:
+            net.load_state_dict(shared.state_dict())
+        return local
+
+    def forward(
+        self, observation: torch.Tensor, scalars: torch.Tensor, uav: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Q-values ``[B, 4]`` of a batch ``[B, ...]``, each row by its UAV's network."""
+        if uav is None:
+            raise ValueError("LocalQNets scores a batch only with the acting UAV of every row")
+        uav = uav.reshape(-1)
+        if uav.numel() == 0 or int(uav.min()) < 0 or int(uav.max()) >= self.uavs:
+            raise ValueError(f"acting UAVs must lie in 0..{self.uavs - 1}, got {uav.tolist()}")
+        first = int(uav[0])
+        if bool((uav == first).all()):  # one UAV's moves (as every flight asks)
+            return self.nets[first](observation, scalars)
+        q = observation.new_empty(uav.numel(), N_MOVES)
+        for u in uav.unique().tolist():
+            rows = uav == u
+            q[rows] = self.nets[u](observation[rows], scalars[rows])
+        return q
+
+    def settings(self) -> dict:
+        """The constructor's arguments, saved beside the weights."""
+        return {"uavs": self.uavs, **self.nets[0].settings()}

@@ -68,6 +68,7 @@ def fly_policy(
     ``deadline()`` true stops the flights still in the air: only those already complete are
     returned (so a search honours its time limit); without it every flight is flown to the end.
     """
+    check_swarm(net, layout)
     stall, budget = flight_budget(layout, stall)
     n = len(layout.starts)
     if flies_alone(layout):
@@ -88,7 +89,8 @@ def fly_policy(
     length = torch.full((rollouts,), -1, dtype=torch.long)
     with torch.no_grad():
         for t in range(budget):
-            q = net(td["observation"], td["scalars"]).masked_fill(~td["action_mask"], float("-inf"))
+            uav = env.turn if net.per_uav else None
+            q = net(td["observation"], td["scalars"], uav).masked_fill(~td["action_mask"], float("-inf"))
             if torch.is_tensor(temperature) or temperature > 0:
                 scale = torch.as_tensor(temperature, dtype=q.dtype).reshape(-1, 1)
                 action = torch.multinomial(torch.softmax(q / scale, -1), 1, generator=generator)[:, 0]
@@ -109,6 +111,15 @@ def fly_policy(
     if (length < 0).any():
         raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
     return _complete(taken, length, fallback)
+
+
+def check_swarm(net: torch.nn.Module, layout: Map) -> None:
+    """Refuse a network per UAV (a local fine-tuning's) on a map with another number of UAVs."""
+    if net.per_uav and net.uavs != len(layout.starts):
+        raise UavswarmError(
+            f"{layout.name}: the checkpoint holds one network for each of {net.uavs} UAVs (tune_mode=local), "
+            f"the map has {len(layout.starts)}"
+        )
 
 
 def flies_alone(layout: Map) -> bool:
@@ -139,8 +150,13 @@ def search_alone(
     of the best flight's end (each at temperature ``temperatures[(i // 3) mod len]``), or a
     branch of the best flight (:func:`branches`, the next in turn) flown greedily after the
     changed move. The best flight is the one with the fewest actions among those whose batch has
-    landed. The greedy flight, the best flight and the flights flown."""
+    landed; a flight is given up as soon as it cannot land in fewer actions than the best flight
+    (:func:`~uavswarm.algorithms.generalist.flight.fly_many`'s ``bound``). The greedy flight, the
+    best flight and the number of flights flown to their end or given up. It stops early when
+    the best flight wastes no action (as many actions as cells to cover): nothing can beat it."""
+    check_swarm(net, layout)
     window = flight.WindowFlight(layout, net.radius)
+    floor = window.left  # the cells to cover from the starts: no flight has fewer actions
     stall, budget = flight_budget(layout)
     flown = flight.fly(net, window, stall, budget)
     if flown is None:
@@ -149,7 +165,7 @@ def search_alone(
     twins = [window] + [window.twin() for _ in range(together - 1)]
     pending = branches(window, best.actions, stall, generator)
     count = started = 0
-    while started < rollouts and not deadline():
+    while started < rollouts and best.total_actions > floor and not deadline():
         temps, prefixes = [], []
         for i in range(started, min(started + len(twins), rollouts)):
             kind = SEARCH_KINDS[i % len(SEARCH_KINDS)]
@@ -162,12 +178,12 @@ def search_alone(
             prefixes.append(best.actions[:cut])
             temps.append(temperatures[(i // len(SEARCH_KINDS)) % len(temperatures)])
         started += len(temps)
-        landed = [
-            done
-            for done in flight.fly_many(net, twins[: len(temps)], stall, budget, temps, generator, deadline, prefixes)
-            if done
-        ]
-        count += len(landed)
+        batch = flight.fly_many(
+            net, twins[: len(temps)], stall, budget, temps, generator, deadline, prefixes, best.total_actions
+        )
+        landed = [done for done in batch if done]
+        # every flight of the batch ended (landed or given up) unless the deadline cut it short
+        count += len(landed) if deadline() else len(batch)
         shortest = min(landed, key=lambda done: len(done[0]), default=None)
         if shortest is not None and len(shortest[0]) < best.total_actions:
             best = Rollout(*shortest)
@@ -230,7 +246,7 @@ def save_weights(path: Path, net: torch.nn.Module, info: dict) -> None:
 
 def load_weights(path: str | Path, device: str = "cpu"):
     """The network saved at ``path`` (weights only: a crafted file runs no code), and its info."""
-    from uavswarm.algorithms.generalist.net import WindowQNet
+    from uavswarm.algorithms.generalist.net import LocalQNets, WindowQNet
 
     path = Path(path)
     if not path.is_file():
@@ -243,7 +259,8 @@ def load_weights(path: str | Path, device: str = "cpu"):
     if not isinstance(saved, dict) or saved.get("kind") != "generalist" or saved.get("format") != WEIGHTS_FORMAT:
         raise UavswarmError(f"{path}: not a generalist policy checkpoint of this version of uavswarm")
     try:
-        net = WindowQNet(**saved["settings"])
+        settings = saved["settings"]
+        net = (LocalQNets if "uavs" in settings else WindowQNet)(**settings)
         net.load_state_dict(saved["state"])
     except (KeyError, TypeError, RuntimeError) as error:
         first = (str(error).strip().splitlines() or [type(error).__name__])[0]

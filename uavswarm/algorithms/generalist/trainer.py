@@ -38,7 +38,7 @@ from tqdm import tqdm
 
 from uavswarm.algorithms.generalist.config import GeneralistConfig
 from uavswarm.algorithms.generalist.maps import TrainingMaps
-from uavswarm.algorithms.generalist.net import WindowQNet
+from uavswarm.algorithms.generalist.net import LocalQNets, WindowQNet
 from uavswarm.algorithms.generalist.policy import fly_policy, load_weights, save_weights
 from uavswarm.errors import UavswarmError
 from uavswarm.results import config_differences, write_json_atomic
@@ -71,6 +71,10 @@ def make_net(cfg: GeneralistConfig) -> WindowQNet:
     """A fresh network (from the run's seed), or the weights of ``cfg.init`` to fine-tune."""
     if cfg.init:
         net, _ = load_weights(cfg.init, cfg.device)
+        if net.per_uav:
+            raise UavswarmError(
+                f"{cfg.init}: a tune_mode=local checkpoint (a network per UAV); start from a shared one"
+            )
         if net.radius != cfg.radius:
             raise UavswarmError(f"{cfg.init}: its window radius is {net.radius}, this run's radius={cfg.radius}")
         return net.train()
@@ -94,12 +98,14 @@ def make_loss(cfg: GeneralistConfig, actor: QValueActor) -> tuple[DQNLoss, SoftU
     return loss, SoftUpdate(loss, tau=cfg.tau), torch.optim.Adam(loss.parameters(), lr=cfg.lr)
 
 
-def margin_loss(net: WindowQNet, batch: TensorDict, margin: float) -> torch.Tensor:
+def margin_loss(net: WindowQNet | LocalQNets, batch: TensorDict, margin: float) -> torch.Tensor:
     """DQfD's large-margin loss towards the teacher's moves: ``max_a (Q(s, a) + margin [a != a_T])
     - Q(s, a_T)``, valid moves only. TorchRL has no such term; it starts the policy as the teacher
     (a shortest path into the acting UAV's share of the map) and lets the TD loss overrule the
     teacher where it learns that another move costs ``margin`` actions less."""
-    q = net(batch["observation"], batch["scalars"]).masked_fill(~batch["action_mask"], float("-inf"))
+    q = net(batch["observation"], batch["scalars"], batch.get("uav", None)).masked_fill(
+        ~batch["action_mask"], float("-inf")
+    )
     teacher = batch["teacher"].unsqueeze(-1)
     margins = torch.full_like(q, margin).scatter(-1, teacher, 0.0)
     return ((q + margins).max(-1).values - q.gather(-1, teacher).squeeze(-1)).mean()
@@ -128,6 +134,7 @@ def validation_score(net: WindowQNet, limit: int = 0, tune_map: str = "") -> tup
 def refuse_other_config(saved: dict, cfg: GeneralistConfig, path: Path) -> None:
     """One error line when the checkpoint at ``path`` was written by another configuration than
     ``cfg`` (the keys that change no result aside)."""
+    saved = {"tune_mode": "global", **saved}  # checkpoints from before the key: the one shared network
     differ = [key for key, _, _ in config_differences(saved, asdict(cfg))]
     differ = [k for k in differ if k not in ("progress", "checkpoint_every", "threads")]
     if differ:

@@ -9,7 +9,9 @@ The next round's search starts from there: its branches and redraws leave the be
 the tuned network now acts differently from the generalist, and find what the zero-shot search,
 bound to the generalist's moves, cannot. This is expert iteration on a single map with the
 policy-guided search as the expert. It stops after ``tune_rounds`` rounds, or after
-``tune_patience`` rounds in a row without a shorter flight.
+``tune_patience`` rounds in a row without a shorter flight. With ``tune_mode=local`` every UAV
+flies its own copy of the generalist (:class:`~uavswarm.algorithms.generalist.net.LocalQNets`,
+the paper's local mode), and each copy imitates only its own UAV's moves of the best flight.
 
 TorchRL has no search-and-imitate loop; the pieces are the generalist's own search and the
 margin loss the DQN trainer already adds to TorchRL's ``DQNLoss``. The weights whose greedy flight
@@ -31,6 +33,7 @@ from tensordict import TensorDict
 
 from uavswarm.algorithms.generalist import flight
 from uavswarm.algorithms.generalist.config import GeneralistConfig
+from uavswarm.algorithms.generalist.net import LocalQNets
 from uavswarm.algorithms.generalist.policy import (
     SEARCH_TEMPERATURES,
     Rollout,
@@ -56,11 +59,12 @@ from uavswarm.task.suite import case
 
 def flight_states(layout, radius: int, actions: list[int]) -> TensorDict:
     """Every state of the flight ``actions`` as the network sees it, with the move taken there as
-    ``teacher`` (the key :func:`margin_loss` reads)."""
+    ``teacher`` (the key :func:`margin_loss` reads) and the UAV that took it as ``uav``."""
     window = flight.WindowFlight(layout, radius)
-    seen = []
+    seen, uavs = [], []
     for action in actions:
         seen.append(window.observe())
+        uavs.append(window.turn)
         window.step(action)
     return TensorDict(
         {
@@ -68,6 +72,7 @@ def flight_states(layout, radius: int, actions: list[int]) -> TensorDict:
             "scalars": torch.from_numpy(np.stack([s for _, s, _ in seen])),
             "action_mask": torch.from_numpy(np.stack([v for _, _, v in seen])),
             "teacher": torch.tensor(actions, dtype=torch.long),
+            "uav": torch.tensor(uavs, dtype=torch.long),
         },
         batch_size=[len(actions)],
     )
@@ -86,6 +91,8 @@ class SearchTuning:
         if not flies_alone(self.layout):  # search_alone's maps
             raise UavswarmError(f"tune_method=search: {cfg.tune_map} has more than {flight.MAX_FREE_CELLS} free cells")
         self.net = make_net(cfg)
+        if cfg.tune_mode == "local":
+            self.net = LocalQNets.from_shared(self.net, len(self.layout.starts))
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.step = 0  # rounds done
