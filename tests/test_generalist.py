@@ -365,17 +365,20 @@ def test_the_teacher_keeps_to_the_edge_of_what_is_left():
     assert ties_seen > 10  # the rule was put to the test
 
 
-def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_path, checkpoint):
+@pytest.mark.parametrize("mode", ["global", "local"])
+def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_path, checkpoint, mode):
     """Rounds of search then imitation: the best flight only gets shorter, replays to its length,
     and the imitation pulls the network towards it; the same run twice, and a run stopped after
-    its first round and resumed, give the same rounds and weights."""
+    its first round and resumed, give the same rounds and weights (the shared network, and a
+    network per UAV)."""
     from uavswarm.algorithms.generalist.tuning import SearchTuning, flight_states
     from uavswarm.rl.experiment import RunInterruptedError
 
-    values = base_values(init=str(checkpoint), tune_map="paper-6x6-2uav", tune_rounds=3, tune_patience=0,
-                         tune_flights=6, tune_updates=40)  # fmt: skip
+    values = base_values(init=str(checkpoint), tune_map="paper-6x6-2uav", tune_mode=mode, tune_rounds=3,
+                         tune_patience=0, tune_flights=6, tune_updates=40)  # fmt: skip
     cfg = config_from_dict(values)
     run = SearchTuning(cfg, tmp_path / "a")
+    assert isinstance(run.net, LocalQNets) == (mode == "local")
     summary = run.run()
     assert summary["steps"] == 3 and len(summary["history"]) == 3
     bests = [e["best_total_actions"] for e in summary["history"]]
@@ -412,7 +415,7 @@ def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_pat
     with pytest.raises(RunInterruptedError, match="after round 1"):
         stopped.run()
     resumed = SearchTuning(cfg, tmp_path / "c")
-    assert resumed.step == 1
+    assert resumed.step == 1 and type(resumed.net) is type(run.net)
     assert rounds(resumed.run()["history"]) == rounds(summary["history"])
     for (k, v), w in zip(run.net.state_dict().items(), resumed.net.state_dict().values()):
         assert torch.equal(v, w), k
