@@ -24,6 +24,13 @@ margin: 0.8             # its margin (DQfD's value): the TD loss overrules the t
 epsilon_start: 0.3      # epsilon-greedy over the valid moves, annealed linearly ...
 epsilon_end: 0.02       # ... to this ...
 epsilon_fraction: 0.3   # ... over this fraction of the steps
+# expert iteration (uavswarm/algorithms/generalist/expert.py): the search's best flights imitated
+method: dqn             # dqn: the DQN above (from a fresh network or init); expert: from init, expert iteration over random training maps
+expert_maps: 300        # expert iteration: maps (rounds), each its own training map, never a suite map
+expert_search: branch   # branch: one-move changes of the greedy flight, each completed greedily (a rollout policy); all: the plan-time search's three kinds
+expert_flights: 1000    # flights of each map's search at most (no time limit: the same on every run)
+expert_updates: 4       # Adam steps (lr) of the large-margin loss (margin) on batch_size states of the memory (buffer_size) per map
+expert_eval_every: 25   # maps between greedy flights of the validation maps (best weights kept; also before the first)
 # experience and bookkeeping
 envs: 32                # replicas stepped together, each on its own map
 steps: 30000            # training budget: collector steps (envs transitions each)

@@ -159,7 +159,8 @@ def base_values(**changes) -> dict:
     [("max_size", 3, "at least"), ("gamma", 1.5, "gamma"), ("tune_map", "nope", "unknown suite case"),
      ("init", "/no/such.pt", "no such file"), ("envs", 0, "envs"), ("tune_method", "anneal", "tune_method"),
      ("tune_flights", 0, "tune_flights"), ("tune_mode", "shared", "tune_mode"),
-     ("tune_mode", "local", "tune_map=CASE")],
+     ("tune_mode", "local", "tune_map=CASE"), ("method", "expert", "set init=FILE"), ("method", "ppo", "method"),
+     ("expert_search", "beam", "expert_search"), ("expert_eval_every", 0, "expert_eval_every")],
 )  # fmt: skip
 def test_bad_config_is_one_error(key, value, words):
     with pytest.raises(UavswarmError, match=words):
@@ -511,3 +512,78 @@ def test_a_checkpoint_from_before_tune_mode_resumes_as_the_shared_network(tmp_pa
     refuse_other_config(saved, cfg, tmp_path / "checkpoint.pt")  # global: the same run
     with pytest.raises(UavswarmError, match="differs in tune_mode"):
         refuse_other_config(saved, dataclasses.replace(cfg, tune_mode="local"), tmp_path / "checkpoint.pt")
+
+
+def test_expert_iteration_imitates_the_searchs_best_flights_keeps_the_best_weights_and_resumes(tmp_path, checkpoint):
+    """``method=expert``: every map's best flight is a whole coverage of that map, stored in the
+    memory move for move; the kept weights fly the validation map as their evaluation says, and
+    no worse than the starting weights; the same run twice, and a run stopped after map 2 and
+    resumed, give the same history and weights."""
+    from uavswarm.algorithms.generalist.expert import EXPERT_MAPS, ExpertIteration
+    from uavswarm.rl.experiment import RunInterruptedError
+
+    values = base_values(init=str(checkpoint), method="expert", expert_maps=4, expert_flights=5,
+                         expert_updates=6, expert_eval_every=2, buffer_size=2000)  # fmt: skip
+    cfg = config_from_dict(values)
+    run = ExpertIteration(cfg, tmp_path / "a")
+    summary = run.run()
+    rounds = [e for e in summary["history"] if "free_cells" in e]
+    evaluations = [e for e in summary["history"] if "validation_actions_per_cell" in e]
+    assert [e["step"] for e in rounds] == [1, 2, 3, 4] and [e["step"] for e in evaluations] == [0, 2, 4]
+    # the memory holds the best flights one after the other: each covers its map in its length
+    teacher = run.memory.storage.get(list(range(len(run.memory))))["teacher"].tolist()
+    maps = TrainingMaps(cfg.seed, cfg.min_size, cfg.max_size, cfg.max_uavs, cfg.max_density, EXPERT_MAPS)
+    assert maps(0).grid != TrainingMaps(cfg.seed, cfg.min_size, cfg.max_size, cfg.max_uavs, cfg.max_density)(0).grid
+    at = 0
+    for k, entry in enumerate(rounds):
+        layout = maps(k)
+        assert (entry["free_cells"], entry["uavs"]) == (layout.free_cells, len(layout.starts))
+        length = round(entry["search_per_cell"] * layout.free_cells)
+        assert entry["search_per_cell"] <= entry["greedy_per_cell"]
+        actions, at = teacher[at : at + length], at + length
+        n = len(layout.starts)
+        flown = replay(layout, [actions[i::n] for i in range(n)])
+        assert flown.covered and flown.total_actions == length
+    assert at == len(run.memory)
+    kept, info = load_weights(tmp_path / "a" / "generalist.pt")
+    assert summary["best_validation_actions_per_cell"] == min(e["validation_actions_per_cell"] for e in evaluations)
+    assert summary["best_validation_actions_per_cell"] <= evaluations[0]["validation_actions_per_cell"]
+    layout = case(info["validation"][0]["case"]).layout()
+    assert fly_policy(kept, layout)[0].total_actions == info["validation"][0]["total_actions"]
+    assert not (tmp_path / "a" / "checkpoint.pt").exists()
+
+    assert ExpertIteration(cfg, tmp_path / "b").run()["history"] == summary["history"]
+    stopped = ExpertIteration(cfg, tmp_path / "c")
+    one_round = stopped.round
+
+    def interrupted():  # a SIGTERM during map 2
+        if stopped.step == 1:
+            stopped.stop_signal = 15
+        return one_round()
+
+    stopped.round = interrupted
+    with pytest.raises(RunInterruptedError, match="after map 2"):
+        stopped.run()
+    resumed = ExpertIteration(cfg, tmp_path / "c")
+    assert resumed.step == 2
+    assert resumed.run()["history"] == summary["history"]
+    for (k, v), w in zip(run.net.state_dict().items(), resumed.net.state_dict().values()):
+        assert torch.equal(v, w), k
+
+
+def test_the_expert_command_and_its_bad_input(tmp_path, checkpoint):
+    out = tmp_path / "expert"
+    args = [f"init={checkpoint}", "method=expert", "expert_maps=2", "expert_flights=3", "expert_updates=2",
+            "max_size=6", "eval_maps=1", "batch_size=8", "progress=false"]  # fmt: skip
+    done = generalist(*args, f"out={out}")
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((out / "training.json").read_text())
+    assert summary["steps"] == 2 and f"{summary['best_validation_actions_per_cell']:.3f}" in done.stdout
+    for bad_args, words in [
+        (["method=anneal"], "method must be one of dqn, expert"),
+        ([f"init={checkpoint}", "method=expert", "tune_map=paper-5x5-1uav"], "leave tune_map empty"),
+        (["method=expert"], "set init=FILE"),
+    ]:
+        bad = generalist(*bad_args, f"out={tmp_path / 'bad'}")
+        assert bad.returncode == 2 and words in bad.stderr and bad.stderr.count("\n") == 1, bad.stderr
+    assert not (tmp_path / "bad" / "training.json").exists()

@@ -221,3 +221,28 @@ def test_branches_change_one_move_of_the_flight_where_the_policy_decides():
         seen.add(tuple(cells[u]))
     assert len(found) == len(expected) and set(found) == expected
     assert found != branches(window, actions, stall, torch.Generator().manual_seed(1))  # the order is drawn
+
+
+def test_a_search_of_branches_alone_ends_at_a_flight_no_one_move_change_shortens():
+    """``kinds=("branch",)``: the best flight replays to its length, is no longer than the greedy
+    flight, and no branch of it, completed greedily and flown without a bound, lands shorter;
+    with a cap of a few flights it stops at the cap."""
+    torch.manual_seed(0)
+    net = WindowQNet(5, 8, 32).eval()
+    layout = load_map("6x6", 2)
+    never = lambda: False  # noqa: E731
+    greedy, best, flown = policy.search_alone(
+        net, layout, 10_000, (0.5,), torch.Generator().manual_seed(0), never, kinds=("branch",)
+    )
+    assert best.total_actions < greedy.total_actions and 1 < flown < 10_000
+    moves = replay(layout, [best.actions[i::2] for i in range(2)])
+    assert moves.covered and moves.total_actions == best.total_actions
+    window = flight.WindowFlight(layout, net.radius)
+    stall, budget = flight_budget(layout)
+    for t, move in branches(window, best.actions, stall, torch.Generator().manual_seed(0)):
+        (landed,) = flight.fly_many(net, [window], stall, budget, [0.0], prefixes=[[*best.actions[:t], move]])
+        assert landed is None or len(landed[0]) >= best.total_actions
+    _, _, capped = policy.search_alone(
+        net, layout, 3, (0.5,), torch.Generator().manual_seed(0), never, kinds=("branch",)
+    )
+    assert capped == 4

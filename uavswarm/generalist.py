@@ -6,7 +6,9 @@ directory (``outputs/generalist/<config id>/`` unless ``out=DIR``): ``generalist
 weights that flew the validation maps best, or the map tuned on), ``training.json`` (the summary
 and the history), ``checkpoint.pt`` while it runs, and TensorBoard logs. The same command into the same directory
 resumes a stopped run. With ``init=FILE tune_map=CASE`` it fine-tunes those weights on one case
-(``tune_method=search`` by default: :mod:`uavswarm.algorithms.generalist.tuning`).
+(``tune_method=search`` by default: :mod:`uavswarm.algorithms.generalist.tuning`); with
+``init=FILE method=expert``, expert iteration over random training maps
+(:mod:`uavswarm.algorithms.generalist.expert`).
 ``make generalist`` trains the shipped policy and copies its weights to
 ``uavswarm/data/generalist.pt``.
 """
@@ -38,6 +40,7 @@ def main(cfg: DictConfig) -> None:
             raise UavswarmError(f"device={config.device}: no CUDA device is available here")
         from torchrl.record.loggers import get_logger
 
+        from uavswarm.algorithms.generalist.expert import ExpertIteration
         from uavswarm.algorithms.generalist.trainer import SUMMARY_FILE, WEIGHTS_FILE, GeneralistRun
         from uavswarm.algorithms.generalist.tuning import SearchTuning
         from uavswarm.rl.run_lock import RunLock
@@ -50,13 +53,20 @@ def main(cfg: DictConfig) -> None:
                 return
             logger = get_logger("tensorboard", logger_name=str(out_dir), experiment_name="tensorboard")
             searching = config.tune_map and config.tune_method == "search"
-            run = (SearchTuning if searching else GeneralistRun)(config, out_dir, logger)
+            kind = ExpertIteration if config.method == "expert" else SearchTuning if searching else GeneralistRun
+            run = kind(config, out_dir, logger)
             if run.step:
-                print(f"resuming from {'round' if searching else 'step'} {run.step}")
+                unit = "map" if config.method == "expert" else "round" if searching else "step"
+                print(f"resuming from {unit} {run.step}")
             summary = run.run()
     except UavswarmError as error:
         exit_on_user_error(error)
-    if searching:
+    if config.method == "expert":
+        print(
+            f"{summary['steps']} maps in {summary['seconds']:.0f} s; "
+            f"best validation: {summary['best_validation_actions_per_cell']:.3f} actions per free cell"
+        )
+    elif searching:
         print(
             f"{summary['steps']} rounds in {summary['seconds']:.0f} s on {config.tune_map}: best flight "
             f"{summary['best_total_actions']} actions, tuned greedy flight {summary['tuned_greedy_total_actions']}"

@@ -9,6 +9,8 @@ from uavswarm.errors import UavswarmError
 from uavswarm.task.suite import case
 from uavswarm.validation import build, check_range, integer
 
+METHODS = ("dqn", "expert")
+EXPERT_SEARCHES = ("branch", "all")
 TUNE_METHODS = ("search", "dqn")
 TUNE_MODES = ("global", "local")
 
@@ -41,6 +43,13 @@ class GeneralistConfig:
     epsilon_start: float
     epsilon_end: float
     epsilon_fraction: float
+    # expert iteration (method=expert)
+    method: str
+    expert_maps: int
+    expert_search: str
+    expert_flights: int
+    expert_updates: int
+    expert_eval_every: int
     # experience and bookkeeping
     envs: int
     steps: int
@@ -74,7 +83,8 @@ def config_from_dict(values: dict) -> GeneralistConfig:
     for key in ("radius", "channels", "hidden", "batch_size", "update_every", "envs", "steps", "threads"):
         integer(getattr(cfg, key), key, 1)
     integer(cfg.buffer_size, "buffer_size", cfg.batch_size)
-    for key in ("tune_rounds", "tune_flights", "tune_updates"):
+    integer(cfg.expert_eval_every, "expert_eval_every", 1)
+    for key in ("tune_rounds", "tune_flights", "tune_updates", "expert_maps", "expert_flights", "expert_updates"):
         integer(getattr(cfg, key), key, 1)
     for key in ("learning_starts", "eval_every", "eval_maps", "checkpoint_every", "tune_patience"):
         integer(getattr(cfg, key), key, 0)
@@ -86,6 +96,17 @@ def config_from_dict(values: dict) -> GeneralistConfig:
     check_range(cfg.margin, "margin", 0.0, 1e6)
     for key in ("epsilon_start", "epsilon_end", "epsilon_fraction"):
         check_range(getattr(cfg, key), key, 0.0, 1.0)
+    if cfg.method not in METHODS:
+        raise UavswarmError(f"method must be one of {', '.join(METHODS)}, got {cfg.method!r}")
+    if cfg.expert_search not in EXPERT_SEARCHES:
+        raise UavswarmError(f"expert_search must be one of {', '.join(EXPERT_SEARCHES)}, got {cfg.expert_search!r}")
+    if cfg.method == "expert" and not cfg.init:
+        raise UavswarmError("method=expert improves given weights: set init=FILE (e.g. the DQN stage's)")
+    if cfg.method == "expert" and (cfg.tune_map or cfg.device != "cpu"):
+        raise UavswarmError(
+            "method=expert runs the search over random training maps on the CPU: "
+            "leave tune_map empty and set device=cpu"
+        )
     if cfg.tune_method not in TUNE_METHODS:
         raise UavswarmError(f"tune_method must be one of {', '.join(TUNE_METHODS)}, got {cfg.tune_method!r}")
     if cfg.tune_mode not in TUNE_MODES:

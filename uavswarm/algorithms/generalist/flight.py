@@ -263,7 +263,10 @@ def fly_many(
         return flown >= budget or (bound is not None and flown + flights[k].left >= bound)
 
     results: list[tuple[list[int], int] | None] = [None] * len(flights)
-    flying = [k for k in range(len(flights)) if not hopeless(k)]
+    for k, one in enumerate(flights):
+        if one.left == 0 and not hopeless(k):  # a prefix that covers the map has landed: no move after it
+            results[k] = (actions[k], fallback[k])
+    flying = [k for k in range(len(flights)) if flights[k].left and not hopeless(k)]
     phase = 0
     with torch.inference_mode():
         while flying:

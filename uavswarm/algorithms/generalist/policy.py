@@ -143,6 +143,7 @@ def search_alone(
     generator: torch.Generator,
     deadline: Callable[[], bool],
     together: int = SEARCH_TOGETHER,
+    kinds: tuple[str, ...] = SEARCH_KINDS,
 ) -> tuple[Rollout, Rollout, int]:
     """``planner=policy``'s flights where :func:`flies_alone`, all from one distance matrix: the
     greedy flight, then up to ``rollouts`` more, ``together`` at a time, until
@@ -153,7 +154,11 @@ def search_alone(
     landed; a flight is given up as soon as it cannot land in fewer actions than the best flight
     (:func:`~uavswarm.algorithms.generalist.flight.fly_many`'s ``bound``). The greedy flight, the
     best flight and the number of flights flown to their end or given up. It stops early when
-    the best flight wastes no action (as many actions as cells to cover): nothing can beat it."""
+    the best flight wastes no action (as many actions as cells to cover): nothing can beat it.
+    ``kinds=("branch",)`` flies branches alone: a local search over one-move changes of the
+    greedy flight, each completed greedily (the best of each batch that is shorter becomes the
+    best flight: a rollout policy in Bertsekas' sense, never worse than the greedy flight), which
+    stops once every branch of its best flight is flown."""
     check_swarm(net, layout)
     window = flight.WindowFlight(layout, net.radius)
     floor = window.left  # the cells to cover from the starts: no flight has fewer actions
@@ -165,10 +170,15 @@ def search_alone(
     twins = [window] + [window.twin() for _ in range(together - 1)]
     pending = branches(window, best.actions, stall, generator)
     count = started = 0
+    only_branches = tuple(kinds) == ("branch",)
     while started < rollouts and best.total_actions > floor and not deadline():
+        if only_branches and not pending:
+            break
         temps, prefixes = [], []
         for i in range(started, min(started + len(twins), rollouts)):
-            kind = SEARCH_KINDS[i % len(SEARCH_KINDS)]
+            kind = kinds[i % len(kinds)]
+            if only_branches and not pending:
+                break
             if kind == "branch" and pending:
                 t, move = pending.pop()
                 prefixes.append([*best.actions[:t], move])
@@ -176,7 +186,7 @@ def search_alone(
                 continue
             cut = int(torch.randint(len(best.actions), (1,), generator=generator)) if kind != "whole" else 0
             prefixes.append(best.actions[:cut])
-            temps.append(temperatures[(i // len(SEARCH_KINDS)) % len(temperatures)])
+            temps.append(temperatures[(i // len(kinds)) % len(temperatures)])
         started += len(temps)
         batch = flight.fly_many(
             net, twins[: len(temps)], stall, budget, temps, generator, deadline, prefixes, best.total_actions
