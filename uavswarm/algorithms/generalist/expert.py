@@ -37,15 +37,14 @@ from tqdm import tqdm
 
 from uavswarm.algorithms.generalist.config import GeneralistConfig
 from uavswarm.algorithms.generalist.maps import TrainingMaps
-from uavswarm.algorithms.generalist.policy import SEARCH_KINDS, SEARCH_TEMPERATURES, save_weights, search_alone
+from uavswarm.algorithms.generalist.policy import SEARCH_KINDS, SEARCH_TEMPERATURES, search_alone
 from uavswarm.algorithms.generalist.trainer import (
     SUMMARY_FILE,
-    WEIGHTS_FILE,
+    evaluate_and_keep,
     log_entry,
     make_net,
     margin_loss,
     refuse_other_config,
-    validation_score,
 )
 from uavswarm.algorithms.generalist.tuning import flight_states
 from uavswarm.results import write_json_atomic
@@ -107,17 +106,6 @@ class ExpertIteration:
     def _on_signal(self, signum, frame) -> None:
         self.stop_signal = signum
 
-    def evaluate(self) -> None:
-        """Fly the validation maps greedily; keep the weights if they fly them best yet."""
-        score, rows = validation_score(self.net, self.cfg.eval_maps)
-        entry = {"step": self.step, "validation_actions_per_cell": score}
-        entry["validation_fallback_moves"] = sum(r["fallback_moves"] for r in rows)
-        if score < self.best:
-            self.best = score
-            save_weights(self.out_dir / WEIGHTS_FILE, self.net, {"step": self.step, "validation": rows})
-        self.history.append(entry)
-        log_entry(self.logger, entry)
-
     def round(self) -> dict:
         """Search map ``step`` with the current network, add its best flight to the memory and
         imitate the memory; the round's history entry."""
@@ -160,7 +148,7 @@ class ExpertIteration:
         started = time.perf_counter() - self.seconds
         try:
             if self.step == 0 and not self.history:
-                self.evaluate()  # the starting weights: kept unless the stage betters them
+                evaluate_and_keep(self)  # the starting weights: kept unless the stage betters them
             while self.step < cfg.expert_maps:
                 entry = self.round()
                 self.step += 1
@@ -169,7 +157,7 @@ class ExpertIteration:
                 progress.update(1)
                 evaluated = self.step % cfg.expert_eval_every == 0 or self.step == cfg.expert_maps
                 if evaluated:
-                    self.evaluate()
+                    evaluate_and_keep(self)
                 if evaluated or self.stop_signal is not None:
                     self.seconds = time.perf_counter() - started
                     save_checkpoint(self.checkpoint_path, self.state_dict())

@@ -131,6 +131,21 @@ def validation_score(net: WindowQNet, limit: int = 0, tune_map: str = "") -> tup
     return sum(r["per_cell"] for r in rows) / len(rows), rows
 
 
+def evaluate_and_keep(run) -> None:
+    """Fly the validation maps (or the map tuned on) greedily with ``run.net``; add the entry to
+    ``run.history`` and its logger, and save the weights as ``generalist.pt`` in ``run.out_dir``
+    when they fly best yet (``run.best``). ``run``: a :class:`GeneralistRun` or an
+    :class:`~uavswarm.algorithms.generalist.expert.ExpertIteration`."""
+    score, rows = validation_score(run.net, run.cfg.eval_maps, run.cfg.tune_map)
+    entry = {"step": run.step, "validation_actions_per_cell": score}
+    entry["validation_fallback_moves"] = sum(r["fallback_moves"] for r in rows)
+    if score < run.best:
+        run.best = score
+        save_weights(run.out_dir / WEIGHTS_FILE, run.net, {"step": run.step, "validation": rows})
+    run.history.append(entry)
+    log_entry(run.logger, entry)
+
+
 def refuse_other_config(saved: dict, cfg: GeneralistConfig, path: Path) -> None:
     """One error line when the checkpoint at ``path`` was written by another configuration than
     ``cfg`` (the keys that change no result aside)."""
@@ -230,14 +245,7 @@ class GeneralistRun:
         log_entry(self.logger, entry)
 
     def evaluate(self) -> None:
-        score, rows = validation_score(self.net, self.cfg.eval_maps, self.cfg.tune_map)
-        entry = {"step": self.step, "validation_actions_per_cell": score}
-        entry["validation_fallback_moves"] = sum(r["fallback_moves"] for r in rows)
-        if score < self.best:
-            self.best = score
-            save_weights(self.out_dir / WEIGHTS_FILE, self.net, {"step": self.step, "validation": rows})
-        self.history.append(entry)
-        self._log(entry)
+        evaluate_and_keep(self)
 
     def run(self) -> dict:
         """Train to ``cfg.steps`` collector steps; returns the summary written to ``training.json``."""
