@@ -366,6 +366,30 @@ def test_the_teacher_keeps_to_the_edge_of_what_is_left():
     assert ties_seen > 10  # the rule was put to the test
 
 
+def test_a_uav_whose_share_is_empty_heads_for_the_cells_farthest_from_the_others():
+    """Where every uncovered cell is nearer to another UAV, the teacher's move is one step nearer
+    to the uncovered cells whose path to the nearest other UAV is longest (checked with a plain
+    BFS over the grid at every such step of a six-UAV flight)."""
+    layout = generate_map(MapSpec(14, 14, 0.2, "blocks", "corner", 6, seed=1))
+    env = TurnCoverageEnv(lambda k: layout, 1, 14, 14, 6)
+    td = env.reset()
+    empty_seen = 0
+    while not bool(td["terminated"][0, 0]):
+        u, n = int(env.turn[0]), int(env.n_uavs[0])
+        cells = [divmod(int(p), 14) for p in env.pos[0, :n]]
+        uncovered = [(r, c) for r in range(14) for c in range(14) if env.free[0, r, c] and not env.visited[0, r, c]]
+        d_self = bfs(layout.grid, [cells[u]])
+        d_others = bfs(layout.grid, [cell for k, cell in enumerate(cells) if k != u])
+        if all(d_others[c] < d_self[c] for c in uncovered):
+            empty_seen += 1
+            farthest = max(d_others[c] for c in uncovered)
+            to_target = bfs(layout.grid, [c for c in uncovered if d_others[c] == farthest])
+            dr, dc = MOVES[int(td["teacher"][0])]
+            assert to_target[(cells[u][0] + dr, cells[u][1] + dc)] == to_target[cells[u]] - 1
+        td = env.step(td.set("action", td["teacher"]))["next"]
+    assert empty_seen > 20  # the rule was put to the test
+
+
 @pytest.mark.parametrize("mode", ["global", "local"])
 def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_path, checkpoint, mode):
     """Rounds of search then imitation: the best flight only gets shorter, replays to its length,

@@ -65,8 +65,9 @@ class Case:
         return load_map(self.paper_map, self.uavs)
 
 
-def _generated(split: str, base: int, counts: dict[str, int]) -> list[Case]:
-    """``counts[size class]`` cases of ``split``, seeds ``base + i`` in order over the classes."""
+def generated_cases(split: str, base: int, counts: dict[str, int]) -> list[Case]:
+    """``counts[size class]`` cases of ``split``, seeds ``base + i`` in order over the classes
+    (the suite's own splits, and maps drawn the same way from other seeds)."""
     found = []
     i = 0
     for size_class, count in counts.items():
@@ -92,8 +93,8 @@ def _generated(split: str, base: int, counts: dict[str, int]) -> list[Case]:
 
 CASES: tuple[Case, ...] = (
     *(Case(f"paper-{name}-{n}uav", "paper", None, name, n) for name in PAPER_MAPS for n in (1, 2, 3)),
-    *_generated("validation", VALIDATION_SEEDS, {"small": 6, "large": 6}),
-    *_generated("test", TEST_SEEDS, {"small": 24, "large": 24}),
+    *generated_cases("validation", VALIDATION_SEEDS, {"small": 6, "large": 6}),
+    *generated_cases("test", TEST_SEEDS, {"small": 24, "large": 24}),
 )
 
 

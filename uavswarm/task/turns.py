@@ -19,12 +19,14 @@ one network reads every map size:
    near to as any other UAV (by path length: its share of the map);
 4. distance to the nearest uncovered cell, relative to the acting UAV's own
    (``clamp(d - d_here, -r, r) / r``): the way to the nearest work;
-5. the same for the uncovered cells of its share (all uncovered cells when its share has none);
+5. the same for the uncovered cells of its share; when its share has none (every uncovered cell
+   is nearer to another UAV), for the uncovered cells farthest from the other UAVs, which they
+   reach last;
 6. ``clamp(d_others - d_self, -r, r) / r``: how much nearer the acting UAV is than the others.
 
-``teacher`` is the move a hand-written rule would take (a shortest path to the nearest uncovered
-cell of the acting UAV's share, onto the cell with the fewest uncovered neighbours among such
-moves; :meth:`TurnCoverageEnv.shortest_moves`), which the generalist's
+``teacher`` is the move a hand-written rule would take (a shortest path to the nearest target of
+plane 5, onto the cell with the fewest uncovered neighbours among such moves;
+:meth:`TurnCoverageEnv.shortest_moves`), which the generalist's
 large-margin loss imitates; ``scalars``: the acting UAV's distances (overall and within its share) to uncovered cells
 over 16, the uncovered fraction, the share's fraction of it, and the swarm size over 8. The
 distances come from :func:`~uavswarm.task.fields.distance_field`, so they are path lengths
@@ -214,8 +216,8 @@ class TurnCoverageEnv(EnvBase):
     # ------------------------------------------------------------------ observation
     def fields(self) -> dict[str, torch.Tensor]:
         """Distance fields ``[B, H, W]`` for the acting UAV: ``self``, ``others``, ``uncovered``,
-        ``share`` (its share's uncovered cells), and the share mask ``mine``; cached until the
-        next step or reset."""
+        ``share`` (its share's uncovered cells; for an empty share, the uncovered cells farthest
+        from the other UAVs), and the share mask ``mine``; cached until the next step or reset."""
         if self._fields is not None:
             return self._fields
         B, H, W, N, dev = self.batch_size[0], self.height, self.width, self.max_uavs, self.device
@@ -238,7 +240,10 @@ class TurnCoverageEnv(EnvBase):
         mine = self.free & (d_self <= d_others)
         share_cells = uncovered & mine
         empty = ~share_cells.flatten(1).any(1)
-        share_cells = torch.where(empty[:, None, None], uncovered, share_cells)
+        # an empty share: the uncovered cells farthest from the other UAVs, the ones they reach last
+        far = torch.where(uncovered, d_others, -1.0)
+        farthest = uncovered & (far >= far.flatten(1).max(1).values[:, None, None])
+        share_cells = torch.where(empty[:, None, None], farthest, share_cells)
         self._fields = {
             "self": d_self,
             "others": d_others,
@@ -315,10 +320,10 @@ class TurnCoverageEnv(EnvBase):
         """``[B]``: a valid move of the acting UAV along a shortest path to the nearest source of
         ``field``. ``uncovered`` (any uncovered cell: the documented fallback of
         ``planner=policy``): the first such move in action order. ``share`` (the uncovered cells
-        of its share: the teacher the generalist imitates): of those moves, the one onto the cell
-        with the fewest uncovered neighbours, then the first, so that the UAV keeps to the edge of
-        what is left and leaves no single cells behind (on the 12 validation maps, flown alone:
-        1.180 actions per free cell, against 1.262 for the first move)."""
+        of its share, or when it has none those farthest from the other UAVs: the teacher the
+        generalist imitates): of those moves, the one onto the cell with the fewest uncovered
+        neighbours, then the first, so that the UAV keeps to the edge of what is left and leaves
+        no single cells behind (``python -m uavswarm.planners.generalist_teacher`` measures the rule)."""
         B = self.batch_size[0]
         d = self.fields()[field].view(B, -1)
         rows = torch.arange(B, device=self.device)

@@ -167,7 +167,11 @@ class WindowFlight:
         mine = d_self <= d_others
         uncovered = np.flatnonzero(self.uncovered)
         mine_uncovered = mine[uncovered]
-        share_cells = uncovered[mine_uncovered] if mine_uncovered.any() else uncovered
+        if mine_uncovered.any():
+            share_cells = uncovered[mine_uncovered]
+        else:  # the environment's empty share: the uncovered cells farthest from the other UAVs
+            far = d_others[uncovered]
+            share_cells = uncovered[far == far.max()] if uncovered.size else uncovered
 
         on_free, targets, neighbours = self._window(here)
         nt = targets.size
