@@ -182,7 +182,7 @@ def trained(tmp_path: Path, **changes):
 
 def test_training_is_deterministic_and_resumes_exactly(tmp_path):
     from uavswarm.algorithms.generalist.trainer import GeneralistRun
-    from uavswarm.rl.experiment import RunInterruptedError
+    from uavswarm.rl.stopping import RunInterruptedError
 
     run, summary = trained(tmp_path / "a")
     assert summary["steps"] == 24 and (tmp_path / "a" / "generalist.pt").exists()
@@ -397,7 +397,7 @@ def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_pat
     its first round and resumed, give the same rounds and weights (the shared network, and a
     network per UAV)."""
     from uavswarm.algorithms.generalist.tuning import SearchTuning, flight_states
-    from uavswarm.rl.experiment import RunInterruptedError
+    from uavswarm.rl.stopping import RunInterruptedError
 
     values = base_values(init=str(checkpoint), tune_map="paper-6x6-2uav", tune_mode=mode, tune_rounds=3,
                          tune_patience=0, tune_flights=6, tune_updates=40)  # fmt: skip
@@ -544,7 +544,7 @@ def test_expert_iteration_imitates_the_searchs_best_flights_keeps_the_best_weigh
     no worse than the starting weights; the same run twice, and a run stopped after map 2 and
     resumed, give the same history and weights."""
     from uavswarm.algorithms.generalist.expert import EXPERT_MAPS, ExpertIteration
-    from uavswarm.rl.experiment import RunInterruptedError
+    from uavswarm.rl.stopping import RunInterruptedError
 
     values = base_values(init=str(checkpoint), method="expert", expert_maps=4, expert_flights=5,
                          expert_updates=6, expert_eval_every=2, buffer_size=2000)  # fmt: skip

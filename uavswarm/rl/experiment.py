@@ -15,7 +15,6 @@ resumed run's ``results.json`` is identical to an uninterrupted one's.
 from __future__ import annotations
 
 import shutil
-import signal
 from pathlib import Path
 
 import torch
@@ -30,17 +29,10 @@ from uavswarm.rl.book import EpisodeBook
 from uavswarm.rl.checkpoint import CHECKPOINT_FILE, load_checkpoint, save_checkpoint
 from uavswarm.rl.config import TrainConfig
 from uavswarm.rl.outputs import config_record, finish_run, log_episode, make_loggers
+from uavswarm.rl.stopping import StopsOnSignal
 
 
-class RunInterruptedError(UavswarmError):
-    """SIGINT or SIGTERM stopped the run after its state was saved."""
-
-    def __init__(self, message: str, signum: int):
-        super().__init__(message)
-        self.exit_code = 128 + signum  # the shell's convention for a death by signal
-
-
-class Experiment:
+class Experiment(StopsOnSignal):
     """One training run of ``algorithm`` into ``out_dir`` (resumed from its checkpoint if any).
 
     Args:
@@ -61,7 +53,6 @@ class Experiment:
             auto_register_policy_transforms=False,
         )
         self.step = 0
-        self.stop_signal: int | None = None
         self.checkpoint_path = self.out_dir / CHECKPOINT_FILE
         state = load_checkpoint(self.checkpoint_path) if self.checkpoint_path.exists() else None
         if state is not None:
@@ -112,9 +103,6 @@ class Experiment:
     def save(self) -> None:
         save_checkpoint(self.checkpoint_path, self.state_dict())
 
-    def _on_signal(self, signum, frame) -> None:
-        self.stop_signal = signum  # acted on at the next cycle boundary, where the state is whole
-
     # ------------------------------------------------------------------ the loop
     def run(self, max_steps: int | None = None) -> int:
         """Train until the learner is done (or ``max_steps`` more env steps); returns the steps."""
@@ -122,7 +110,6 @@ class Experiment:
         per_cycle = algo.steps_per_cycle
         if self.step and algo.finished(self.step // per_cycle, book):
             return self.step
-        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         # the paper's learners count episodes, the others cycles of their budget
         by_episode = algo.episodes is not None
         progress = tqdm(
@@ -133,7 +120,7 @@ class Experiment:
             dynamic_ncols=True,
         )
         first = self.step
-        try:
+        with self.stop_signals(), progress:
             for data in self.collector:
                 self.step += 1
                 data = data[:, 0]  # [rows]: one UAV action (the paper's global mode) or one cycle
@@ -163,20 +150,15 @@ class Experiment:
                 done = algo.finished(cycle, book) or (max_steps is not None and self.step - first >= max_steps)
                 if done:
                     break
-                if self.stop_signal is not None:
+                if self.stop_signal is not None:  # acted on here, at a cycle boundary
                     self.save()
-                    name = signal.Signals(self.stop_signal).name
-                    raise RunInterruptedError(
-                        f"stopped by {name} at cycle {cycle}: checkpoint saved in {self.checkpoint_path}; "
+                    raise self.interrupted(
+                        f"at cycle {cycle}",
+                        self.checkpoint_path,
                         "run the same command into the same run directory to resume",
-                        self.stop_signal,
                     )
                 if cfg.checkpoint_every and cycle % cfg.checkpoint_every == 0:
                     self.save()
-        finally:
-            progress.close()
-            for s, handler in previous.items():
-                signal.signal(s, handler)
         return self.step
 
     def finish(self) -> dict:

@@ -26,7 +26,6 @@ optimiser, the memory, both random streams and the history, so a stopped run res
 from __future__ import annotations
 
 import math
-import signal
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -49,13 +48,13 @@ from uavswarm.algorithms.generalist.trainer import (
 from uavswarm.algorithms.generalist.tuning import flight_states
 from uavswarm.results import write_json_atomic
 from uavswarm.rl.checkpoint import CHECKPOINT_FILE, load_checkpoint, save_checkpoint
-from uavswarm.rl.experiment import RunInterruptedError
+from uavswarm.rl.stopping import StopsOnSignal
 
 EXPERT_MAPS = 12  # the stream tag of this stage's training maps (the DQN stage's is 11)
 EXPERT_SEARCHES = {"branch": ("branch",), "all": SEARCH_KINDS}  # expert_search: the search's flight kinds
 
 
-class ExpertIteration:
+class ExpertIteration(StopsOnSignal):
     """One expert-iteration run into ``out_dir`` (see the module docstring), resumed from its
     checkpoint when one is there."""
 
@@ -72,7 +71,6 @@ class ExpertIteration:
         self.best = math.inf
         self.history: list[dict] = []
         self.seconds = 0.0
-        self.stop_signal: int | None = None
         self.checkpoint_path = self.out_dir / CHECKPOINT_FILE
         if self.checkpoint_path.exists():
             self.load(load_checkpoint(self.checkpoint_path))
@@ -102,9 +100,6 @@ class ExpertIteration:
         torch.set_rng_state(state["torch_rng"])
         for entry in self.history:
             log_entry(self.logger, entry)
-
-    def _on_signal(self, signum, frame) -> None:
-        self.stop_signal = signum
 
     def round(self) -> dict:
         """Search map ``step`` with the current network, add its best flight to the memory and
@@ -143,10 +138,9 @@ class ExpertIteration:
     def run(self) -> dict:
         """Run to ``cfg.expert_maps`` rounds; the summary written to ``training.json``."""
         cfg = self.cfg
-        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         progress = tqdm(total=cfg.expert_maps, initial=self.step, desc="maps", disable=not cfg.progress)
         started = time.perf_counter() - self.seconds
-        try:
+        with self.stop_signals(), progress:
             if self.step == 0 and not self.history:
                 evaluate_and_keep(self)  # the starting weights: kept unless the stage betters them
             while self.step < cfg.expert_maps:
@@ -162,16 +156,7 @@ class ExpertIteration:
                     self.seconds = time.perf_counter() - started
                     save_checkpoint(self.checkpoint_path, self.state_dict())
                 if self.stop_signal is not None:
-                    name = signal.Signals(self.stop_signal).name
-                    raise RunInterruptedError(
-                        f"stopped by {name} after map {self.step}: checkpoint saved in {self.checkpoint_path}; "
-                        "run the same command to resume",
-                        self.stop_signal,
-                    )
-        finally:
-            progress.close()
-            for s, handler in previous.items():
-                signal.signal(s, handler)
+                    raise self.interrupted(f"after map {self.step}", self.checkpoint_path)
         self.seconds = time.perf_counter() - started
         summary = {
             "config": asdict(cfg),

@@ -22,7 +22,6 @@ the torch random state and the logged history, so a resumed run continues exactl
 from __future__ import annotations
 
 import math
-import signal
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -43,7 +42,7 @@ from uavswarm.algorithms.generalist.policy import fly_policy, load_weights, save
 from uavswarm.errors import UavswarmError
 from uavswarm.results import config_differences, write_json_atomic
 from uavswarm.rl.checkpoint import CHECKPOINT_FILE, load_checkpoint, save_checkpoint
-from uavswarm.rl.experiment import RunInterruptedError
+from uavswarm.rl.stopping import StopsOnSignal
 from uavswarm.task.suite import case, cases
 from uavswarm.task.turns import N_MOVES, TurnCoverageEnv
 
@@ -167,7 +166,7 @@ def log_entry(logger, entry: dict) -> None:
                 logger.log_scalar(key, value, step=entry["step"])
 
 
-class GeneralistRun:
+class GeneralistRun(StopsOnSignal):
     """One training run into ``out_dir``, resumed from its checkpoint when one is there."""
 
     def __init__(self, cfg: GeneralistConfig, out_dir: Path, logger=None):
@@ -197,7 +196,6 @@ class GeneralistRun:
         self.history: list[dict] = []  # one entry per evaluation and per logged interval
         self.episodes: list[tuple[int, int]] = []  # (free cells, total actions) of finished training episodes
         self.seconds = 0.0
-        self.stop_signal: int | None = None
         self.checkpoint_path = self.out_dir / CHECKPOINT_FILE
         if self.checkpoint_path.exists():
             self.load(load_checkpoint(self.checkpoint_path))
@@ -237,9 +235,6 @@ class GeneralistRun:
             for entry in self.history:
                 self._log(entry)
 
-    def _on_signal(self, signum, frame) -> None:
-        self.stop_signal = signum
-
     # ------------------------------------------------------------------ the loop
     def _log(self, entry: dict) -> None:
         log_entry(self.logger, entry)
@@ -250,11 +245,10 @@ class GeneralistRun:
     def run(self) -> dict:
         """Train to ``cfg.steps`` collector steps; returns the summary written to ``training.json``."""
         cfg = self.cfg
-        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         progress = tqdm(total=cfg.steps, initial=self.step, desc="steps", disable=not cfg.progress)
         started = time.perf_counter() - self.seconds
         losses, returns = [], []
-        try:
+        with self.stop_signals(), progress:
             if self.step < cfg.steps:
                 for data in self.collector:
                     self.step += 1
@@ -294,19 +288,10 @@ class GeneralistRun:
                     if self.stop_signal is not None:
                         self.seconds = time.perf_counter() - started
                         save_checkpoint(self.checkpoint_path, self.state_dict())
-                        name = signal.Signals(self.stop_signal).name
-                        raise RunInterruptedError(
-                            f"stopped by {name} at step {self.step}: checkpoint saved in {self.checkpoint_path}; "
-                            "run the same command to resume",
-                            self.stop_signal,
-                        )
+                        raise self.interrupted(f"at step {self.step}", self.checkpoint_path)
                     if cfg.checkpoint_every and self.step % cfg.checkpoint_every == 0:
                         self.seconds = time.perf_counter() - started
                         save_checkpoint(self.checkpoint_path, self.state_dict())
-        finally:
-            progress.close()
-            for s, handler in previous.items():
-                signal.signal(s, handler)
         self.seconds = time.perf_counter() - started
         if not (self.out_dir / WEIGHTS_FILE).exists() or not cfg.eval_every:
             self.evaluate()

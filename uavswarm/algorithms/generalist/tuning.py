@@ -22,7 +22,6 @@ stream and the history, so a stopped run resumes exactly.
 
 from __future__ import annotations
 
-import signal
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -53,7 +52,7 @@ from uavswarm.algorithms.generalist.trainer import (
 from uavswarm.errors import UavswarmError
 from uavswarm.results import write_json_atomic
 from uavswarm.rl.checkpoint import CHECKPOINT_FILE, load_checkpoint, save_checkpoint
-from uavswarm.rl.experiment import RunInterruptedError
+from uavswarm.rl.stopping import StopsOnSignal
 from uavswarm.task.suite import case
 
 
@@ -78,7 +77,7 @@ def flight_states(layout, radius: int, actions: list[int]) -> TensorDict:
     )
 
 
-class SearchTuning:
+class SearchTuning(StopsOnSignal):
     """One search-and-imitation fine-tuning run into ``out_dir`` (see the module docstring),
     resumed from its checkpoint when one is there."""
 
@@ -101,7 +100,6 @@ class SearchTuning:
         self.kept = None  # total actions of the kept weights' greedy flight
         self.history: list[dict] = []
         self.seconds = 0.0
-        self.stop_signal: int | None = None
         self.checkpoint_path = self.out_dir / CHECKPOINT_FILE
         if self.checkpoint_path.exists():
             self.load(load_checkpoint(self.checkpoint_path))
@@ -130,9 +128,6 @@ class SearchTuning:
         self.generator.set_state(state["generator"])
         for entry in self.history:
             log_entry(self.logger, entry)
-
-    def _on_signal(self, signum, frame) -> None:
-        self.stop_signal = signum
 
     def round(self) -> dict:
         """Search with the current network, imitate the best flight so far, keep the weights if
@@ -174,9 +169,8 @@ class SearchTuning:
     def run(self) -> dict:
         """Fine-tune to ``cfg.tune_rounds`` rounds (or patience); the summary written to ``training.json``."""
         cfg = self.cfg
-        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         started = time.perf_counter() - self.seconds
-        try:
+        with self.stop_signals():
             while self.step < cfg.tune_rounds and not (cfg.tune_patience and self.stale >= cfg.tune_patience):
                 entry = self.round()
                 self.step += 1
@@ -192,15 +186,7 @@ class SearchTuning:
                     )
                 save_checkpoint(self.checkpoint_path, self.state_dict())
                 if self.stop_signal is not None:
-                    name = signal.Signals(self.stop_signal).name
-                    raise RunInterruptedError(
-                        f"stopped by {name} after round {self.step}: checkpoint saved in {self.checkpoint_path}; "
-                        "run the same command to resume",
-                        self.stop_signal,
-                    )
-        finally:
-            for s, handler in previous.items():
-                signal.signal(s, handler)
+                    raise self.interrupted(f"after round {self.step}", self.checkpoint_path)
         summary = {
             "config": asdict(cfg),
             "steps": self.step,
