@@ -180,12 +180,15 @@ def trained(tmp_path: Path, **changes):
     return run, run.run()
 
 
-def test_training_is_deterministic_and_resumes_exactly(tmp_path):
+def test_training_is_deterministic_and_resumes_exactly(tmp_path, monkeypatch):
+    from uavswarm.algorithms.generalist import trainer
     from uavswarm.algorithms.generalist.trainer import GeneralistRun
     from uavswarm.rl.stopping import RunInterruptedError
 
+    monkeypatch.setattr(trainer, "LOG_EVERY", 4)  # the stop at step 10 falls inside a logged interval
     run, summary = trained(tmp_path / "a")
     assert summary["steps"] == 24 and (tmp_path / "a" / "generalist.pt").exists()
+    assert [e["step"] for e in summary["history"] if "loss" in e] == [8, 12, 16, 20, 24]
     assert not (tmp_path / "a" / "checkpoint.pt").exists()
     _, again = trained(tmp_path / "b")
     assert again["history"] == summary["history"]

@@ -48,6 +48,7 @@ from uavswarm.task.turns import N_MOVES, TurnCoverageEnv
 
 WEIGHTS_FILE = "generalist.pt"
 SUMMARY_FILE = "training.json"
+LOG_EVERY = 200  # steps between two logged intervals (loss, training episodes)
 STORED = ("observation", "scalars", "action_mask", "action", "teacher")
 STORED_NEXT = ("observation", "scalars", "action_mask", "reward", "done", "terminated")
 
@@ -194,7 +195,9 @@ class GeneralistRun(StopsOnSignal):
         self.step = 0
         self.best = math.inf
         self.history: list[dict] = []  # one entry per evaluation and per logged interval
-        self.episodes: list[tuple[int, int]] = []  # (free cells, total actions) of finished training episodes
+        # since the last logged interval (checkpointed, so that a resumed run logs the same entries)
+        self.losses: list[float] = []
+        self.returns: list[int] = []
         self.seconds = 0.0
         self.checkpoint_path = self.out_dir / CHECKPOINT_FILE
         if self.checkpoint_path.exists():
@@ -208,6 +211,8 @@ class GeneralistRun(StopsOnSignal):
             "best": self.best,
             "seconds": self.seconds,
             "history": self.history,
+            "losses": self.losses,
+            "returns": self.returns,
             "net": self.net.state_dict(),
             "loss": self.loss.state_dict(),
             "optimizer": self.optimizer.state_dict(),
@@ -222,6 +227,7 @@ class GeneralistRun(StopsOnSignal):
         refuse_other_config(state["config"], self.cfg, self.checkpoint_path)
         self.step, self.best, self.seconds = int(state["step"]), float(state["best"]), float(state["seconds"])
         self.history = list(state["history"])
+        self.losses, self.returns = list(state.get("losses", [])), list(state.get("returns", []))
         self.net.load_state_dict(state["net"])
         self.loss.load_state_dict(state["loss"])
         self.optimizer.load_state_dict(state["optimizer"])
@@ -247,7 +253,6 @@ class GeneralistRun(StopsOnSignal):
         cfg = self.cfg
         progress = tqdm(total=cfg.steps, initial=self.step, desc="steps", disable=not cfg.progress)
         started = time.perf_counter() - self.seconds
-        losses, returns = [], []
         with self.stop_signals(), progress:
             if self.step < cfg.steps:
                 for data in self.collector:
@@ -258,7 +263,7 @@ class GeneralistRun(StopsOnSignal):
                     self.explore.step(cfg.envs)
                     done = data["next", "done"].view(-1)
                     if done.any():
-                        returns += data["next", "total_actions"].view(-1)[done].tolist()
+                        self.returns += data["next", "total_actions"].view(-1)[done].tolist()
                     ready = len(self.memory) >= max(cfg.learning_starts, cfg.batch_size)
                     if ready and self.step % cfg.update_every == 0:
                         batch = self.memory.sample()
@@ -270,17 +275,17 @@ class GeneralistRun(StopsOnSignal):
                         torch.nn.utils.clip_grad_norm_(self.net.parameters(), cfg.grad_clip)
                         self.optimizer.step()
                         self.updater.step()
-                        losses.append(float(loss.detach()))
+                        self.losses.append(float(loss.detach()))
                     progress.update(1)
-                    if self.step % 200 == 0:
+                    if self.step % LOG_EVERY == 0:
                         entry = {"step": self.step, "epsilon": float(self.explore.eps)}
-                        if losses:
-                            entry["loss"] = sum(losses) / len(losses)
-                        if returns:
-                            entry["train_episode_actions"] = sum(returns) / len(returns)
+                        if self.losses:
+                            entry["loss"] = sum(self.losses) / len(self.losses)
+                        if self.returns:
+                            entry["train_episode_actions"] = sum(self.returns) / len(self.returns)
                         self.history.append(entry)
                         self._log(entry)
-                        losses, returns = [], []
+                        self.losses, self.returns = [], []
                     if cfg.eval_every and self.step % cfg.eval_every == 0:
                         self.evaluate()
                     if self.step >= cfg.steps:
