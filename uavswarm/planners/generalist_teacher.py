@@ -25,7 +25,9 @@ from uavswarm.task.maps import Map
 from uavswarm.task.suite import cases, generated_cases, held_out
 from uavswarm.task.turns import TurnCoverageEnv
 
-DEVELOPMENT_SEEDS = 5_000_000  # below TRAINING_SEED_LIMIT; the training maps' seeds are drawn at random
+# below TRAINING_SEED_LIMIT: not held out. A training map draws its seed and its whole spec at random,
+# so it equals a development map only by a remote chance, which nothing refuses
+DEVELOPMENT_SEEDS = 5_000_000
 SETS = ("validation", "dev-small", "dev-large")
 
 
