@@ -50,6 +50,14 @@ def bfs(grid: list[str], sources: list[tuple[int, int]]) -> dict[tuple[int, int]
     return dist
 
 
+def assert_same_weights(a: torch.nn.Module, b: torch.nn.Module) -> None:
+    """The two networks hold the same tensors under the same names."""
+    sa, sb = a.state_dict(), b.state_dict()
+    assert list(sa) == list(sb)
+    for k in sa:
+        assert torch.equal(sa[k], sb[k]), k
+
+
 def test_distance_field_equals_bfs_on_a_batch_of_different_maps():
     maps = [
         generate_map(MapSpec(9, 11, 0.3, shape, "anywhere", 1, seed)) for seed, shape in ((1, "walls"), (2, "blocks"))
@@ -209,8 +217,7 @@ def test_training_is_deterministic_and_resumes_exactly(tmp_path, monkeypatch):
     assert resumed.step == 10
     final = resumed.run()
     assert final["history"] == summary["history"]
-    for (k, v), w in zip(run.net.state_dict().items(), resumed.net.state_dict().values()):
-        assert torch.equal(v, w), k
+    assert_same_weights(run.net, resumed.net)
 
 
 def test_fine_tuning_starts_from_the_given_weights(tmp_path):
@@ -445,8 +452,7 @@ def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_pat
     resumed = SearchTuning(cfg, tmp_path / "c")
     assert resumed.step == 1 and type(resumed.net) is type(run.net)
     assert rounds(resumed.run()["history"]) == rounds(summary["history"])
-    for (k, v), w in zip(run.net.state_dict().items(), resumed.net.state_dict().values()):
-        assert torch.equal(v, w), k
+    assert_same_weights(run.net, resumed.net)
     with pytest.raises(UavswarmError, match="init="):
         SearchTuning(config_from_dict({**values, "init": ""}), tmp_path / "d")
 
@@ -594,8 +600,7 @@ def test_expert_iteration_imitates_the_searchs_best_flights_keeps_the_best_weigh
     resumed = ExpertIteration(cfg, tmp_path / "c")
     assert resumed.step == 2
     assert resumed.run()["history"] == summary["history"]
-    for (k, v), w in zip(run.net.state_dict().items(), resumed.net.state_dict().values()):
-        assert torch.equal(v, w), k
+    assert_same_weights(run.net, resumed.net)
 
 
 def test_the_expert_command_and_its_bad_input(tmp_path, checkpoint):
