@@ -246,3 +246,51 @@ def test_a_search_of_branches_alone_ends_at_a_flight_no_one_move_change_shortens
         net, layout, 3, (0.5,), torch.Generator().manual_seed(0), never, kinds=("branch",)
     )
     assert capped == 4
+
+
+def fewest_actions_left(window: flight.WindowFlight) -> int:
+    """The fewest actions that cover the rest of ``window``'s map from its state, by breadth-first
+    search over (positions, uncovered cells, turn), every move tried (an invalid one stays)."""
+    start = (tuple(window.pos.tolist()), frozenset(np.flatnonzero(window.uncovered).tolist()), window.turn)
+    frontier, seen, depth = [start], {start}, 0
+    while frontier:
+        depth += 1
+        nxt = []
+        for pos, left, turn in frontier:
+            for action in range(4):
+                here = pos[turn]
+                there = here + window.offset[action] if window.valid[here, action] else here
+                rest = left - {int(window.index[there])}
+                if not rest:
+                    return depth
+                state = ((*pos[:turn], int(there), *pos[turn + 1 :]), rest, (turn + 1) % window.n)
+                if state not in seen:
+                    seen.add(state)
+                    nxt.append(state)
+        frontier = nxt
+    raise AssertionError("the map cannot be covered")
+
+
+@pytest.mark.parametrize(
+    "layout",
+    [
+        make_map("room", ["...", ".#.", "..."], 2, [[0, 0], [2, 2]]),
+        make_map("strip", ["....", "...."], 3, [[0, 0], [0, 0], [1, 3]]),
+        make_map("hook", ["....", "##..", "...."], 2, [[0, 0], [0, 0]]),
+    ],
+    ids=lambda m: m.name,
+)
+def test_the_lower_bound_on_the_actions_left_never_exceeds_the_fewest(layout):
+    """At every state of random flights the bound lies between the cells left and the exact
+    fewest actions left (a breadth-first search), and it is above the cells left somewhere."""
+    window = flight.WindowFlight(layout, 5)
+    rng = random.Random(1)
+    above = False
+    for _ in range(6):
+        window.restart()
+        while window.left:
+            bound = window.least_actions_left()
+            assert window.left <= bound <= fewest_actions_left(window)
+            above |= bound > window.left
+            window.step(rng.randrange(4))
+    assert above

@@ -11,8 +11,9 @@ On a map of up to :data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` 
 from one distance matrix, in turn of three kinds: drawn whole; the best flight so far up to a
 random point, the rest drawn; the best flight with one move changed (every such change in turn,
 in a drawn order), the rest greedy. A flight is given up once it cannot land in fewer actions
-than the best (its actions plus the cells it has still to cover reach the best's), and the
-search ends early when the best flight wastes no action. On a larger map they fly whole, side by side in batches
+than the best (its actions plus a lower bound on the actions it has still to fly reach the
+best's), and the search ends early when the best flight reaches the lower bound from the
+starts, so it is optimal. On a larger map they fly whole, side by side in batches
 (:func:`search_batch`: fewer flights the larger the map, so that a batch ends within seconds),
 flight ``i`` of a batch at temperature ``SEARCH_TEMPERATURES[i mod 8]``. Given the seed and
 ``K``, and a time limit that is not reached, the plan is the same on every run.

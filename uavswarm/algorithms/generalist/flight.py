@@ -73,6 +73,8 @@ class WindowFlight:
         self.free_cells = int(self.free.sum())
         self.restart()
         self.others = [np.array([k for k in range(self.n) if k != u], dtype=np.int64) for u in range(self.n)]
+        self.uav_ids = np.arange(self.n)
+        self.countdown = np.arange(self.free_cells)[::-1].copy()  # its last k entries: k - 1 down to 0
         moves = np.array(MOVES[:N_MOVES], dtype=np.int64)
         self.offset = moves[:, 0] * W + moves[:, 1]
         cell_row, cell_col = np.divmod(np.arange(H * W)[:, None], W)
@@ -134,6 +136,22 @@ class WindowFlight:
         self.turn = (self.turn + 1) % self.n
         self._near = None
         return self.left == 0
+
+    def least_actions_left(self) -> int:
+        """A lower bound on the actions still to fly before the map is covered.
+
+        UAV ``u`` makes its ``k``-th move from now at action ``(u - turn) mod n + 1 + (k - 1) n``
+        and reaches a cell ``d`` path steps away at its ``d``-th move at the earliest, so each
+        uncovered cell has an earliest action ``e``; an action covers at most one cell, so if
+        ``i`` cells have ``e >= x`` the last of them is covered at action ``x + i - 1`` at the
+        earliest: the bound is the largest such figure (at least the cells left)."""
+        uncovered = np.flatnonzero(self.uncovered)
+        if uncovered.size == 0:
+            return 0
+        reach = self.dist[self.index[self.pos][:, None], uncovered].astype(np.int64)  # [n, left]
+        lag = (self.uav_ids - self.turn) % self.n + 1 - self.n
+        earliest = np.sort((reach * self.n + lag[:, None]).min(axis=0))  # ascending: the i-th largest is at -i
+        return int((earliest + self.countdown[-earliest.size :]).max())
 
     def shortest_move(self) -> int:
         """The first valid move along a shortest path to the nearest uncovered cell (the
@@ -249,8 +267,9 @@ def fly_many(
     every flight still in the air in one call (a network per UAV: of every flight where the same
     UAV acts). Per flight its actions and fallback moves, or ``None`` when ``budget`` actions do
     not cover the map, when ``deadline()`` comes true first, or, given a ``bound``, as soon as
-    its actions and the cells it has yet to cover add up to ``bound``: an action covers at most
-    one cell, so it cannot land in fewer actions (a search's best flight so far is its bound)."""
+    its actions and :meth:`WindowFlight.least_actions_left` (at least the cells it has yet to
+    cover) add up to ``bound``: it cannot land in fewer actions (a search's best flight so far
+    is its bound)."""
     prefixes = prefixes or [None] * len(flights)
     actions: list[list[int]] = []
     fallback = [0] * len(flights)
@@ -264,7 +283,11 @@ def fly_many(
 
     def hopeless(k: int) -> bool:
         flown = len(actions[k])
-        return flown >= budget or (bound is not None and flown + flights[k].left >= bound)
+        if flown >= budget:
+            return True
+        if bound is None:
+            return False
+        return flown + flights[k].left >= bound or flown + flights[k].least_actions_left() >= bound
 
     results: list[tuple[list[int], int] | None] = [None] * len(flights)
     for k, one in enumerate(flights):

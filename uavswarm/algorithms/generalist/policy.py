@@ -154,14 +154,15 @@ def search_alone(
     landed; a flight is given up as soon as it cannot land in fewer actions than the best flight
     (:func:`~uavswarm.algorithms.generalist.flight.fly_many`'s ``bound``). The greedy flight, the
     best flight and the number of flights flown to their end or given up. It stops early when
-    the best flight wastes no action (as many actions as cells to cover): nothing can beat it.
+    the best flight reaches the lower bound from the starts
+    (:meth:`~uavswarm.algorithms.generalist.flight.WindowFlight.least_actions_left`): it is optimal.
     ``kinds=("branch",)`` flies branches alone: a local search over one-move changes of the
     greedy flight, each completed greedily (the best of each batch that is shorter becomes the
     best flight: a rollout policy in Bertsekas' sense, never worse than the greedy flight), which
     stops once every branch of its best flight is flown."""
     check_swarm(net, layout)
     window = flight.WindowFlight(layout, net.radius)
-    floor = window.left  # the cells to cover from the starts: no flight has fewer actions
+    floor = window.least_actions_left()  # no flight has fewer actions
     stall, budget = flight_budget(layout)
     flown = flight.fly(net, window, stall, budget)
     if flown is None:
