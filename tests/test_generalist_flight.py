@@ -1,5 +1,6 @@
 """The generalist's fast greedy flight (``algorithms/generalist/flight.py``) against the
-environment it stands in for: the same observations at every step, the same flights."""
+environment it stands in for: the same observations at every step, the same flights; and the
+search's lower bound and endgame (``endgame.py``) against an exhaustive search."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm.algorithms.generalist import flight, policy
+from uavswarm.algorithms.generalist import endgame, flight, policy
 from uavswarm.algorithms.generalist.net import LocalQNets, WindowQNet
 from uavswarm.algorithms.generalist.policy import branches, flight_budget, fly_policy
 from uavswarm.task.generator import MapSpec, generate_map
@@ -248,17 +249,19 @@ def test_a_search_of_branches_alone_ends_at_a_flight_no_one_move_change_shortens
     assert capped == 4
 
 
-def fewest_actions_left(window: flight.WindowFlight) -> int:
+def fewest_actions_left(window: flight.WindowFlight, stays: bool = True) -> int:
     """The fewest actions that cover the rest of ``window``'s map from its state, by breadth-first
-    search over (positions, uncovered cells, turn), every move tried (an invalid one stays)."""
+    search over (positions, uncovered cells, turn), every move tried (an invalid one stays; with
+    ``stays=False`` only valid moves, unless a UAV has none)."""
     start = (tuple(window.pos.tolist()), frozenset(np.flatnonzero(window.uncovered).tolist()), window.turn)
     frontier, seen, depth = [start], {start}, 0
     while frontier:
         depth += 1
         nxt = []
         for pos, left, turn in frontier:
-            for action in range(4):
-                here = pos[turn]
+            here = pos[turn]
+            valid = [a for a in range(4) if window.valid[here, a]]
+            for action in range(4) if stays or not valid else valid:
                 there = here + window.offset[action] if window.valid[here, action] else here
                 rest = left - {int(window.index[there])}
                 if not rest:
@@ -271,15 +274,15 @@ def fewest_actions_left(window: flight.WindowFlight) -> int:
     raise AssertionError("the map cannot be covered")
 
 
-@pytest.mark.parametrize(
-    "layout",
-    [
-        make_map("room", ["...", ".#.", "..."], 2, [[0, 0], [2, 2]]),
-        make_map("strip", ["....", "...."], 3, [[0, 0], [0, 0], [1, 3]]),
-        make_map("hook", ["....", "##..", "...."], 2, [[0, 0], [0, 0]]),
-    ],
-    ids=lambda m: m.name,
-)
+TINY = [
+    make_map("room", ["...", ".#.", "..."], 2, [[0, 0], [2, 2]]),
+    make_map("strip", ["....", "...."], 3, [[0, 0], [0, 0], [1, 3]]),
+    make_map("hook", ["....", "##..", "...."], 2, [[0, 0], [0, 0]]),
+    make_map("lane", [".....", "#.#.#"], 1, [[0, 2]]),
+]
+
+
+@pytest.mark.parametrize("layout", TINY, ids=lambda m: m.name)
 def test_the_lower_bound_on_the_actions_left_never_exceeds_the_fewest(layout):
     """At every state of random flights the bound lies between the cells left and the exact
     fewest actions left (a breadth-first search), and it is above the cells left somewhere."""
@@ -294,3 +297,75 @@ def test_the_lower_bound_on_the_actions_left_never_exceeds_the_fewest(layout):
             above |= bound > window.left
             window.step(rng.randrange(4))
     assert above
+
+
+def states_of(window: flight.WindowFlight, rng: random.Random):
+    """The state before each action of a random flight (valid moves only) over ``window``'s map,
+    the window left in it, as the endgame reads it."""
+    window.restart()
+    while window.left:
+        pos = tuple(int(window.index[p]) for p in window.pos)
+        yield pos, frozenset(np.flatnonzero(window.uncovered).tolist()), window.turn
+        here = window.pos[window.turn]
+        window.step(rng.choice(np.flatnonzero(window.valid[here]).tolist()))
+
+
+@pytest.mark.parametrize("layout", TINY, ids=lambda m: m.name)
+def test_the_endgame_finds_the_fewest_actions_left(layout):
+    """From every state of random flights, :meth:`Endgame.finish` with room to spare flies the
+    fewest actions of an exhaustive search over valid moves, and the flight it returns covers
+    the map from there; asked for fewer than that, it finds nothing."""
+    window = flight.WindowFlight(layout, 5)
+    finisher = endgame.Endgame(window)
+    rng = random.Random(2)
+    never = lambda: False  # noqa: E731
+    for _ in range(3):
+        for pos, left, turn in list(states_of(window, rng)):
+            probe = window.twin()
+            probe.pos = np.array([np.flatnonzero(window.free)[p] for p in pos])
+            probe.uncovered = np.isin(np.arange(window.free_cells), list(left))
+            probe.left, probe.turn = len(left), turn
+            exact = fewest_actions_left(probe, stays=False)
+            finisher.nodes = 0
+            rest = finisher.finish(pos, left, turn, exact + 5, never)
+            assert rest is not None and len(rest) == exact
+            covered = [probe.step(a) for a in rest]
+            assert covered[-1] and not any(covered[:-1])
+            finisher.nodes = 0
+            assert finisher.finish(pos, left, turn, exact, never) is None
+
+
+def test_the_endgame_shortens_a_flight_that_wastes_its_end():
+    """A 1-UAV flight of a corridor that flies to the far end first and back wastes its
+    return; the endgame finds the flight without waste from where the waste begins, and leaves
+    an optimal flight as it is."""
+    layout = make_map("corridor", ["......."], 1, [[0, 2]])
+    window = flight.WindowFlight(layout, 5)
+    east, west = 1, 3
+    assert MOVES[east] == (0, 1) and MOVES[west] == (0, -1)
+    wasteful = [east] * 4 + [west] * 6  # 4 cells east, then back over them to the 2 in the west
+    short = endgame.Endgame(window).shorten(wasteful, lambda: False)
+    assert short == [west] * 2 + [east] * 6  # west first: 8 actions, the bound from the start
+    assert endgame.Endgame(window).shorten(short, lambda: False) == short
+
+
+def test_the_endgame_stops_after_its_nodes_and_gives_the_same_flight_every_time(monkeypatch):
+    """With few nodes it returns the flight (or a shorter one) without error; the result is the
+    same on every run; and a search with the endgame lands its best flight as counted."""
+    torch.manual_seed(0)
+    net = WindowQNet(5, 8, 32).eval()
+    layout = load_map("8x8", 2)
+    window = flight.WindowFlight(layout, 5)
+    stall, budget = flight_budget(layout)
+    actions, _ = flight.fly(net, window, stall, budget)
+    full = endgame.Endgame(window).shorten(actions, lambda: False)
+    assert len(full) <= len(actions) and full == endgame.Endgame(window).shorten(actions, lambda: False)
+    flown = replay(layout, [full[i::2] for i in range(2)])
+    assert flown.covered and flown.total_actions == len(full)
+    monkeypatch.setattr(endgame, "ENDGAME_NODES", 10)
+    few = endgame.Endgame(window).shorten(actions, lambda: False)
+    assert len(full) <= len(few) <= len(actions)
+    greedy, best, _ = policy.search_alone(net, layout, 16, (0.5,), torch.Generator().manual_seed(0), lambda: False)
+    flown = replay(layout, [best.actions[i::2] for i in range(2)])
+    assert flown.covered and flown.total_actions == best.total_actions <= greedy.total_actions
+    assert best.fallback_moves == endgame.fallback_moves(window, best.actions, stall)

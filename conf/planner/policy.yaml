@@ -7,5 +7,7 @@ checkpoint: ""  # a generalist.pt; "" = the shipped weights, uavswarm/data/gener
 rollouts: 0     # the search: this many more flights drawn from the softmax of the Q-values (temperatures 0.05-1.5), best kept; stops at time_limit
                 # (up to 4,096 free cells eight fly side by side, in turn drawn whole, the best one's end redrawn,
                 # or the best one with one move changed and the rest greedy: policy.search_alone; a flight that
-                # can no longer beat the best is given up, and a best flight that wastes no action ends the search)
+                # can no longer beat the best by a lower bound is given up, and a best flight at the bound ends the search)
 seed: 0         # the search's random stream
+endgame: true   # the search's endgame (endgame.py): when no one-move change shortens the best flight, its end
+                # is flown again by exact branch and bound (at most 40 cells back, 20,000 states) where that is shorter

@@ -115,7 +115,7 @@ PLANNERS: dict[str, _Planner] = {
         {"iterations": "positive"},
     ),
     "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None, {}), {}),
-    "policy": _Planner(_policy, {"checkpoint": "path", "rollouts": "count", "seed": "count"}),
+    "policy": _Planner(_policy, {"checkpoint": "path", "rollouts": "count", "seed": "count", "endgame": "flag"}),
     "improve": _Planner(_improve, {"kicks": "count", "seed": "count", "prove": "flag"}),
     "stc": _Planner(lambda grid, objective, deadline, o: (stc(grid, deadline), None, {}), {}),
     "darp": _Planner(
@@ -186,11 +186,12 @@ def make_plan(
             or the sweep by rows) raises. Building the cell graph, the lower bound and flying the
             plan are not interrupted (linear in the cells).
         options: the planner's own: ``workers`` (optimal: CP-SAT threads, default 1),
-            ``iterations`` (partition, darp: balancing rounds, default 200), ``checkpoint``, ``rollouts``
-            and ``seed`` (policy: the weights, default the shipped ones; sampled flights of the
-            search, default 0; their random stream); ``kicks``, ``seed`` and ``prove`` (improve:
-            rounds of its iterated local search, default 1000; their random stream, default 0;
-            its exact stage, default True).
+            ``iterations`` (partition, darp: balancing rounds, default 200), ``checkpoint``,
+            ``rollouts``, ``seed`` and ``endgame`` (policy: the weights, default the shipped ones;
+            sampled flights of the search, default 0; their random stream; the search's exact
+            endgame, default True); ``kicks``, ``seed`` and ``prove`` (improve: rounds of its
+            iterated local search, default 1000; their random stream, default 0; its exact stage,
+            default True).
 
     Raises:
         UavswarmError: unknown planner, objective or option, a bad value, a map that cannot be

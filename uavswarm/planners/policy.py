@@ -46,7 +46,7 @@ def network(path: str):
 
 
 def policy(
-    grid: Grid, deadline: Deadline, checkpoint: str = "", rollouts: int = 0, seed: int = 0
+    grid: Grid, deadline: Deadline, checkpoint: str = "", rollouts: int = 0, seed: int = 0, endgame: bool = True
 ) -> tuple[list[list[int]], dict]:
     """One walk per UAV from the policy's best flight, and what the plan's ``details`` record."""
     import torch
@@ -58,7 +58,9 @@ def policy(
     layout = grid.layout
     generator = torch.Generator().manual_seed(seed)
     if flies_alone(layout):
-        greedy, best, flown = search_alone(net, layout, rollouts, SEARCH_TEMPERATURES, generator, deadline.passed)
+        greedy, best, flown = search_alone(
+            net, layout, rollouts, SEARCH_TEMPERATURES, generator, deadline.passed, endgame=endgame
+        )
     else:
         greedy = best = fly_policy(net, layout)[0]
         flown, attempted = 1, 0

@@ -21,6 +21,7 @@ from pathlib import Path
 import torch
 
 from uavswarm.algorithms.generalist import flight
+from uavswarm.algorithms.generalist.endgame import Endgame, fallback_moves
 from uavswarm.errors import UavswarmError
 from uavswarm.task.maps import Map
 from uavswarm.task.turns import TurnCoverageEnv
@@ -144,6 +145,7 @@ def search_alone(
     deadline: Callable[[], bool],
     together: int = SEARCH_TOGETHER,
     kinds: tuple[str, ...] = SEARCH_KINDS,
+    endgame: bool = True,
 ) -> tuple[Rollout, Rollout, int]:
     """``planner=policy``'s flights where :func:`flies_alone`, all from one distance matrix: the
     greedy flight, then up to ``rollouts`` more, ``together`` at a time, until
@@ -167,12 +169,29 @@ def search_alone(
     flown = flight.fly(net, window, stall, budget)
     if flown is None:
         raise UavswarmError(f"{layout.name}: the policy did not cover the map in {budget} actions")
+    finisher = Endgame(window) if endgame else None
+
+    def finished(found: Rollout) -> Rollout:
+        """A new best flight, its end shortened by the endgame where it can be."""
+        if finisher is None or found.total_actions <= floor:
+            return found
+        actions = finisher.shorten(found.actions, deadline)
+        if len(actions) == found.total_actions:
+            return found
+        return Rollout(actions, fallback_moves(window, actions, stall))
+
     greedy = best = Rollout(*flown)
+    polished = finisher is None  # whether the endgame has had the best flight
     twins = [window] + [window.twin() for _ in range(together - 1)]
     pending = branches(window, best.actions, stall, generator)
     count = started = 0
     only_branches = tuple(kinds) == ("branch",)
     while started < rollouts and best.total_actions > floor and not deadline():
+        if not pending and not polished:  # no one-move change shortens the best flight: the endgame's turn
+            polished, shorter = True, finished(best)
+            if shorter is not best:
+                best, pending = shorter, branches(window, shorter.actions, stall, generator)
+            continue
         if only_branches and not pending:
             break
         temps, prefixes = [], []
@@ -197,7 +216,7 @@ def search_alone(
         count += len(landed) if deadline() else len(batch)
         shortest = min(landed, key=lambda done: len(done[0]), default=None)
         if shortest is not None and len(shortest[0]) < best.total_actions:
-            best = Rollout(*shortest)
+            best, polished = Rollout(*shortest), finisher is None
             pending = branches(window, best.actions, stall, generator)
     return greedy, best, count + 1
 
