@@ -21,7 +21,14 @@ from torchrl.envs.utils import check_env_specs
 from uavswarm.algorithms.generalist.config import config_from_dict
 from uavswarm.algorithms.generalist.maps import TrainingMaps
 from uavswarm.algorithms.generalist.net import LocalQNets, WindowQNet
-from uavswarm.algorithms.generalist.policy import Rollout, fly_policy, load_weights, save_weights
+from uavswarm.algorithms.generalist.policy import (
+    SEARCH_TEMPERATURES,
+    Rollout,
+    fly_policy,
+    load_weights,
+    save_weights,
+    search_alone,
+)
 from uavswarm.algorithms.generalist.trainer import margin_loss
 from uavswarm.errors import UavswarmError
 from uavswarm.planners import make_plan
@@ -261,6 +268,15 @@ def test_policy_planner_plan_replays_and_search_is_seeded(checkpoint):
     again = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3)
     assert searched.actions == again.actions and searched.details["flights"] == 11
     assert searched.total_actions <= plan.total_actions == plan.details["greedy_total_actions"]
+    # planner.endgame reaches the search: each plan is search_alone's best flight with it or without
+    net = load_weights(checkpoint)[0]
+    for endgame in (True, False):
+        planned = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3, endgame=endgame)
+        best = search_alone(
+            net, layout, 10, SEARCH_TEMPERATURES, torch.Generator().manual_seed(3), lambda: False, endgame=endgame
+        )[1]
+        assert planned.total_actions == best.total_actions
+        assert planned.actions == [best.actions[i::2] for i in range(2)]
 
 
 def test_bad_checkpoints_are_one_error(tmp_path, checkpoint):

@@ -13,7 +13,9 @@ random point, the rest drawn; the best flight with one move changed (every such 
 in a drawn order), the rest greedy. A flight is given up once it cannot land in fewer actions
 than the best (its actions plus a lower bound on the actions it has still to fly reach the
 best's), and the search ends early when the best flight reaches the lower bound from the
-starts, so it is optimal. On a larger map they fly whole, side by side in batches
+starts, so it is optimal. When no one-move change shortens the best flight, the endgame
+(:mod:`~uavswarm.algorithms.generalist.endgame`; ``endgame=False`` leaves it out) flies its end
+again by exact branch and bound where that is shorter. On a larger map they fly whole, side by side in batches
 (:func:`search_batch`: fewer flights the larger the map, so that a batch ends within seconds),
 flight ``i`` of a batch at temperature ``SEARCH_TEMPERATURES[i mod 8]``. Given the seed and
 ``K``, and a time limit that is not reached, the plan is the same on every run.

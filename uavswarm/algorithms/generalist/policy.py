@@ -158,6 +158,11 @@ def search_alone(
     best flight and the number of flights flown to their end or given up. It stops early when
     the best flight reaches the lower bound from the starts
     (:meth:`~uavswarm.algorithms.generalist.flight.WindowFlight.least_actions_left`): it is optimal.
+    With ``endgame`` (the default), once every branch of the best flight has flown and none is
+    shorter (a local optimum of the one-move changes), the endgame
+    (:class:`~uavswarm.algorithms.generalist.endgame.Endgame`) flies its end again by exact
+    search where that is shorter, and the branches of the shortened flight follow; its fixed
+    node budget keeps the search the same on every run.
     ``kinds=("branch",)`` flies branches alone: a local search over one-move changes of the
     greedy flight, each completed greedily (the best of each batch that is shorter becomes the
     best flight: a rollout policy in Bertsekas' sense, never worse than the greedy flight), which

@@ -1,7 +1,8 @@
 """Fine-tuning the generalist on one map by search and imitation (``tune_method=search``).
 
 A round: ``planner=policy``'s search (:func:`~uavswarm.algorithms.generalist.policy.search_alone`,
-``tune_flights`` flights, no time limit, so a round is the same on every run) flies the map with
+its endgame included, ``tune_flights`` flights, no time limit, so a round is the same on every
+run) flies the map with
 the current network; the shortest flight found in any round so far is then imitated for
 ``tune_updates`` Adam steps of DQfD's large-margin loss (:func:`~uavswarm.algorithms.generalist.
 trainer.margin_loss`) on all its states, so that the network's greedy flight becomes that flight.
