@@ -43,7 +43,7 @@ tune_method: search     # search: rounds of planner=policy's search, its best fl
 tune_mode: global       # search fine-tuning: global, the one shared network; local, a copy of it per UAV (the paper's modes)
 tune_rounds: 12         # search fine-tuning: rounds at most ...
 tune_patience: 0        # ... or stop after this many in a row without a shorter flight (0: never stop early)
-tune_flights: 1000      # flights of each round's search (no time limit: the same on every run)
+tune_flights: 2000      # flights of each round's search (no time limit: the same on every run)
 tune_updates: 100       # Adam steps (lr) of the large-margin loss (margin) on the best flight's states per round
 device: cpu             # cpu or cuda
 threads: 1              # torch CPU threads
