@@ -368,4 +368,4 @@ def test_the_endgame_stops_after_its_nodes_and_gives_the_same_flight_every_time(
     greedy, best, _ = policy.search_alone(net, layout, 16, (0.5,), torch.Generator().manual_seed(0), lambda: False)
     flown = replay(layout, [best.actions[i::2] for i in range(2)])
     assert flown.covered and flown.total_actions == best.total_actions <= greedy.total_actions
-    assert best.fallback_moves == endgame.fallback_moves(window, best.actions, stall)
+    assert best.fallback_moves == flight.fly_prefix(window, best.actions, stall)

@@ -134,16 +134,3 @@ class Endgame:
             if rest is not None:
                 best = best[:t] + rest
         return best
-
-
-def fallback_moves(window: WindowFlight, actions: list[int], stall: int) -> int:
-    """The moves of ``actions`` made by a UAV that had flown ``stall`` actions without a new cell:
-    the fallback's, as :func:`~uavswarm.algorithms.generalist.flight.fly_many` counts a prefix's.
-    Leaves the window restarted."""
-    window.restart()
-    count = 0
-    for action in actions:
-        count += int(window.streak[window.turn] >= stall)
-        window.step(action)
-    window.restart()
-    return count

@@ -234,6 +234,18 @@ class WindowFlight:
         return planes.reshape(N_PLANES, 2 * r + 1, 2 * r + 1), scalars, self.valid[here]
 
 
+def fly_prefix(flight: WindowFlight, actions: list[int], stall: int) -> int:
+    """Restart ``flight`` and make the moves ``actions``, leaving it after them; the fallback's
+    moves among them, those made by a UAV that had flown ``stall`` actions without a new cell
+    (the fallback takes exactly those)."""
+    flight.restart()
+    count = 0
+    for action in actions:
+        count += int(flight.streak[flight.turn] >= stall)
+        flight.step(action)
+    return count
+
+
 def fly(
     net: torch.nn.Module,
     flight: WindowFlight,
@@ -270,16 +282,9 @@ def fly_many(
     its actions and :meth:`WindowFlight.least_actions_left` (at least the cells it has yet to
     cover) add up to ``bound``: it cannot land in fewer actions (a search's best flight so far
     is its bound)."""
-    prefixes = prefixes or [None] * len(flights)
-    actions: list[list[int]] = []
-    fallback = [0] * len(flights)
-    for k, (one, prefix) in enumerate(zip(flights, prefixes, strict=True)):
-        one.restart()
-        actions.append([])
-        for action in prefix or []:  # the fallback took exactly the moves made while stalled
-            fallback[k] += int(one.streak[one.turn] >= stall)
-            actions[k].append(action)
-            one.step(action)
+    prefixes = [list(prefix or []) for prefix in prefixes or [None] * len(flights)]
+    fallback = [fly_prefix(one, prefix, stall) for one, prefix in zip(flights, prefixes, strict=True)]
+    actions = prefixes
 
     def hopeless(k: int) -> bool:
         flown = len(actions[k])
@@ -287,6 +292,7 @@ def fly_many(
             return True
         if bound is None:
             return False
+        # the cells left are a weaker bound, but free: the full one only when they do not decide
         return flown + flights[k].left >= bound or flown + flights[k].least_actions_left() >= bound
 
     results: list[tuple[list[int], int] | None] = [None] * len(flights)

@@ -21,7 +21,7 @@ from pathlib import Path
 import torch
 
 from uavswarm.algorithms.generalist import flight
-from uavswarm.algorithms.generalist.endgame import Endgame, fallback_moves
+from uavswarm.algorithms.generalist.endgame import Endgame
 from uavswarm.errors import UavswarmError
 from uavswarm.task.maps import Map
 from uavswarm.task.turns import TurnCoverageEnv
@@ -183,7 +183,7 @@ def search_alone(
         actions = finisher.shorten(found.actions, deadline)
         if len(actions) == found.total_actions:
             return found
-        return Rollout(actions, fallback_moves(window, actions, stall))
+        return Rollout(actions, flight.fly_prefix(window, actions, stall))
 
     greedy = best = Rollout(*flown)
     polished = finisher is None  # whether the endgame has had the best flight
