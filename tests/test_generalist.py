@@ -268,12 +268,21 @@ def test_policy_planner_plan_replays_and_search_is_seeded(checkpoint):
     again = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3)
     assert searched.actions == again.actions and searched.details["flights"] == 11
     assert searched.total_actions <= plan.total_actions == plan.details["greedy_total_actions"]
-    # planner.endgame reaches the search: each plan is search_alone's best flight with it or without
+    # planner.endgame and planner.opening reach the search: each plan is search_alone's best flight
     net = load_weights(checkpoint)[0]
-    for endgame in (True, False):
-        planned = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3, endgame=endgame)
+    for endgame, opening in ((True, 256), (False, 256), (True, 0), (True, 4)):
+        planned = make_plan(
+            layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3, endgame=endgame, opening=opening
+        )
         best = search_alone(
-            net, layout, 10, SEARCH_TEMPERATURES, torch.Generator().manual_seed(3), lambda: False, endgame=endgame
+            net,
+            layout,
+            10,
+            SEARCH_TEMPERATURES,
+            torch.Generator().manual_seed(3),
+            lambda: False,
+            endgame=endgame,
+            opening=opening,
         )[1]
         assert planned.total_actions == best.total_actions
         assert planned.actions == [best.actions[i::2] for i in range(2)]

@@ -224,6 +224,80 @@ def test_branches_change_one_move_of_the_flight_where_the_policy_decides():
     assert found != branches(window, actions, stall, torch.Generator().manual_seed(1))  # the order is drawn
 
 
+def opening_states(layout, depth: int) -> set:
+    """Every state (UAV cells, covered cells, turn) reached by ``depth`` valid moves from the
+    starts, by a walk over the grid itself (no stall comes so early on these maps)."""
+    n = len(layout.starts)
+    states = {(tuple(map(tuple, layout.starts)), frozenset(map(tuple, layout.starts)), 0)}
+    for _ in range(depth):
+        deeper = set()
+        for cells, covered, turn in states:
+            r, c = cells[turn]
+            for dr, dc in MOVES[:4]:
+                there = (r + dr, c + dc)
+                if (
+                    0 <= there[0] < layout.height
+                    and 0 <= there[1] < layout.width
+                    and layout.grid[there[0]][there[1]] == "."
+                ):
+                    moved = (*cells[:turn], there, *cells[turn + 1 :])
+                    deeper.add((moved, covered | {there}, (turn + 1) % n))
+        states = deeper
+    return states
+
+
+@pytest.mark.parametrize("most", [1, 10, 60])
+def test_openings_are_every_distinct_state_as_deep_as_allowed(most):
+    """The openings are one prefix per state reached by that many valid moves, all of them, as
+    deep as at most ``most`` of them exist (one level deeper there would be more)."""
+    layout = load_map("6x6", 3)  # all three UAVs on (0, 0)
+    window = flight.WindowFlight(layout, 5)
+    stall, _ = flight_budget(layout)
+    found = policy.openings(window, stall, most)
+    assert window.actions == 0  # left restarted
+    depth = len(found[0])
+    assert all(len(prefix) == depth for prefix in found) and len(found) <= most
+    reached = set()
+    for prefix in found:
+        flight.fly_prefix(window, prefix, stall)
+        cells = tuple(divmod(int(p), layout.width) for p in window.pos)
+        covered = frozenset(
+            divmod(int(c), layout.width) for c in np.flatnonzero(window.free & ~window_uncovered(window))
+        )
+        reached.add((cells, covered, window.turn))
+    assert len(reached) == len(found) and reached == opening_states(layout, depth)
+    assert len(opening_states(layout, depth + 1)) > most
+
+
+def window_uncovered(window: flight.WindowFlight) -> np.ndarray:
+    """``window``'s uncovered cells as a mask over the whole grid."""
+    mask = np.zeros(window.H * window.W, dtype=bool)
+    mask[np.flatnonzero(window.free)[window.uncovered]] = True
+    return mask
+
+
+def test_the_search_flies_every_opening_first():
+    """With as many flights as openings, the search flies them all (greedily, before any other):
+    its best flight is no longer than the greedy completion of any opening, and replays."""
+    torch.manual_seed(0)
+    net = WindowQNet(5, 8, 32).eval()
+    layout = load_map("6x6", 2)
+    window = flight.WindowFlight(layout, 5)
+    stall, budget = flight_budget(layout)
+    found = policy.openings(window, stall, 40)
+    completions = flight.fly_many(
+        net, [window.twin() for _ in found], stall, budget, [0.0] * len(found), prefixes=found
+    )
+    shortest = min(len(done[0]) for done in completions if done)
+    never = lambda: False  # noqa: E731
+    _, best, flown = policy.search_alone(
+        net, layout, len(found), (0.5,), torch.Generator().manual_seed(0), never, opening=40
+    )
+    assert best.total_actions <= shortest and flown == len(found) + 1
+    moves = replay(layout, [best.actions[i::2] for i in range(2)])
+    assert moves.covered and moves.total_actions == best.total_actions
+
+
 def test_a_search_of_branches_alone_ends_at_a_flight_no_one_move_change_shortens():
     """``kinds=("branch",)``: the best flight replays to its length, is no longer than the greedy
     flight, and no branch of it, completed greedily and flown without a bound, lands shorter;

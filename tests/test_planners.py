@@ -414,6 +414,7 @@ def test_impossible_coverage_is_a_clear_error(planner):
         ({"planner": "improve", "seed": 1.5}, "improve: seed must be a non-negative integer"),
         ({"planner": "improve", "prove": 1}, "improve: prove must be true or false, got 1"),
         ({"planner": "policy", "endgame": "yes"}, "policy: endgame must be true or false, got 'yes'"),
+        ({"planner": "policy", "opening": -1}, "policy: opening must be a non-negative integer, got -1"),
         ({"planner": "stc", "kicks": 5}, "planner 'stc' has no option 'kicks'"),
     ],
 )

@@ -9,5 +9,7 @@ rollouts: 0     # the search: this many more flights drawn from the softmax of t
                 # or the best one with one move changed and the rest greedy: policy.search_alone; a flight that
                 # can no longer beat the best by a lower bound is given up, and a best flight at the bound ends the search)
 seed: 0         # the search's random stream
+opening: 256    # with several UAVs the search first flies greedily from every distinct way to open the flight, as many
+                # moves deep as there are at most this many (policy.openings); 0 = none
 endgame: true   # the search's endgame (endgame.py): when no one-move change shortens the best flight, its end
                 # is flown again by exact branch and bound (at most 40 cells back, 20,000 states) where that is shorter

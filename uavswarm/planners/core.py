@@ -115,7 +115,9 @@ PLANNERS: dict[str, _Planner] = {
         {"iterations": "positive"},
     ),
     "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None, {}), {}),
-    "policy": _Planner(_policy, {"checkpoint": "path", "rollouts": "count", "seed": "count", "endgame": "flag"}),
+    "policy": _Planner(
+        _policy, {"checkpoint": "path", "rollouts": "count", "seed": "count", "endgame": "flag", "opening": "count"}
+    ),
     "improve": _Planner(_improve, {"kicks": "count", "seed": "count", "prove": "flag"}),
     "stc": _Planner(lambda grid, objective, deadline, o: (stc(grid, deadline), None, {}), {}),
     "darp": _Planner(
@@ -187,11 +189,11 @@ def make_plan(
             plan are not interrupted (linear in the cells).
         options: the planner's own: ``workers`` (optimal: CP-SAT threads, default 1),
             ``iterations`` (partition, darp: balancing rounds, default 200), ``checkpoint``,
-            ``rollouts``, ``seed`` and ``endgame`` (policy: the weights, default the shipped ones;
-            sampled flights of the search, default 0; their random stream; the search's exact
-            endgame, default True); ``kicks``, ``seed`` and ``prove`` (improve: rounds of its
-            iterated local search, default 1000; their random stream, default 0; its exact stage,
-            default True).
+            ``rollouts``, ``seed``, ``endgame`` and ``opening`` (policy: the weights, default the
+            shipped ones; sampled flights of the search, default 0; their random stream; the
+            search's exact endgame, default True; the openings it flies first, default 256, 0
+            none); ``kicks``, ``seed`` and ``prove`` (improve: rounds of its iterated local
+            search, default 1000; their random stream, default 0; its exact stage, default True).
 
     Raises:
         UavswarmError: unknown planner, objective or option, a bad value, a map that cannot be

@@ -10,7 +10,9 @@ On a map of up to :data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` 
 (:func:`~uavswarm.algorithms.generalist.policy.search_alone`) the flights fly eight at a time,
 from one distance matrix, in turn of three kinds: drawn whole; the best flight so far up to a
 random point, the rest drawn; the best flight with one move changed (every such change in turn,
-in a drawn order), the rest greedy. A flight is given up once it cannot land in fewer actions
+in a drawn order), the rest greedy. With several UAVs, the greedy completions of every distinct
+opening come first (``opening``, at most 256: the states reached by the first moves, as many
+moves deep as there are at most that many). A flight is given up once it cannot land in fewer actions
 than the best (its actions plus a lower bound on the actions it has still to fly reach the
 best's), and the search ends early when the best flight reaches the lower bound from the
 starts, so it is optimal. When no one-move change shortens the best flight, the endgame
@@ -48,12 +50,24 @@ def network(path: str):
 
 
 def policy(
-    grid: Grid, deadline: Deadline, checkpoint: str = "", rollouts: int = 0, seed: int = 0, endgame: bool = True
+    grid: Grid,
+    deadline: Deadline,
+    checkpoint: str = "",
+    rollouts: int = 0,
+    seed: int = 0,
+    endgame: bool = True,
+    opening: int | None = None,
 ) -> tuple[list[list[int]], dict]:
     """One walk per UAV from the policy's best flight, and what the plan's ``details`` record."""
     import torch
 
-    from uavswarm.algorithms.generalist.policy import SEARCH_TEMPERATURES, flies_alone, fly_policy, search_alone
+    from uavswarm.algorithms.generalist.policy import (
+        OPENING_STATES,
+        SEARCH_TEMPERATURES,
+        flies_alone,
+        fly_policy,
+        search_alone,
+    )
 
     path = str(Path(checkpoint) if checkpoint else SHIPPED_CHECKPOINT)
     net = network(path)
@@ -61,7 +75,14 @@ def policy(
     generator = torch.Generator().manual_seed(seed)
     if flies_alone(layout):
         greedy, best, flown = search_alone(
-            net, layout, rollouts, SEARCH_TEMPERATURES, generator, deadline.passed, endgame=endgame
+            net,
+            layout,
+            rollouts,
+            SEARCH_TEMPERATURES,
+            generator,
+            deadline.passed,
+            endgame=endgame,
+            opening=OPENING_STATES if opening is None else opening,
         )
     else:
         greedy = best = fly_policy(net, layout)[0]

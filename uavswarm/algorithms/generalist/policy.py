@@ -134,6 +134,8 @@ SEARCH_TOGETHER = 8  # flights in the air at once: one network call scores all t
 # what the search's flights do, in turn: drawn whole; the best flight's first t actions (t
 # uniform below its length), the rest drawn; the best flight with one move changed, the rest greedy
 SEARCH_KINDS = ("whole", "redraw", "branch")
+OPENING_STATES = 256  # the search first flies greedily from every distinct opening, as deep as this many
+OPENING_WORK = 25_600  # ... and at most this many over the map's free cells (256 up to 100 free cells)
 
 
 def search_alone(
@@ -146,11 +148,15 @@ def search_alone(
     together: int = SEARCH_TOGETHER,
     kinds: tuple[str, ...] = SEARCH_KINDS,
     endgame: bool = True,
+    opening: int = OPENING_STATES,
 ) -> tuple[Rollout, Rollout, int]:
     """``planner=policy``'s flights where :func:`flies_alone`, all from one distance matrix: the
     greedy flight, then up to ``rollouts`` more, ``together`` at a time, until
-    ``deadline()``. Flight ``i`` is of kind ``SEARCH_KINDS[i mod 3]``: drawn whole, or a redraw
-    of the best flight's end (each at temperature ``temperatures[(i // 3) mod len]``), or a
+    ``deadline()``. With several UAVs the first are the greedy completions of the map's
+    :func:`openings` (at most ``opening`` of them, and at most :data:`OPENING_WORK` over its free
+    cells; ``opening=0``: none): the first moves of the UAVs side by side, which a one-move
+    change cannot rearrange. Then flight ``i`` is of kind ``SEARCH_KINDS[i mod 3]``: drawn
+    whole, or a redraw of the best flight's end (each at temperature ``temperatures[(i // 3) mod len]``), or a
     branch of the best flight (:func:`branches`, the next in turn) flown greedily after the
     changed move. The best flight is the one with the fewest actions among those whose batch has
     landed; a flight is given up as soon as it cannot land in fewer actions than the best flight
@@ -166,7 +172,7 @@ def search_alone(
     ``kinds=("branch",)`` flies branches alone: a local search over one-move changes of the
     greedy flight, each completed greedily (the best of each batch that is shorter becomes the
     best flight: a rollout policy in Bertsekas' sense, never worse than the greedy flight), which
-    stops once every branch of its best flight is flown."""
+    stops once every branch of its best flight is flown (no openings)."""
     check_swarm(net, layout)
     window = flight.WindowFlight(layout, net.radius)
     floor = window.least_actions_left()  # no flight has fewer actions
@@ -189,8 +195,11 @@ def search_alone(
     polished = finisher is None  # whether the endgame has had the best flight
     twins = [window] + [window.twin() for _ in range(together - 1)]
     pending = branches(window, best.actions, stall, generator)
-    count = started = 0
     only_branches = tuple(kinds) == ("branch",)
+    most = min(opening, OPENING_WORK // layout.free_cells)  # an opening's flight costs more the larger the map
+    queue = openings(window, stall, most) if most and window.n > 1 and not only_branches else []
+    queue.reverse()  # popped from the end: the first opening first
+    count = started = 0
     while started < rollouts and best.total_actions > floor and not deadline():
         if not pending and not polished:  # no one-move change shortens the best flight: the endgame's turn
             polished, shorter = True, finished(best)
@@ -204,6 +213,10 @@ def search_alone(
             kind = kinds[i % len(kinds)]
             if only_branches and not pending:
                 break
+            if queue:
+                prefixes.append(queue.pop())
+                temps.append(0.0)
+                continue
             if kind == "branch" and pending:
                 t, move = pending.pop()
                 prefixes.append([*best.actions[:t], move])
@@ -243,6 +256,37 @@ def branches(
     window.restart()
     order = torch.randperm(len(choices), generator=generator).tolist()
     return [choices[k] for k in order]
+
+
+def openings(window: flight.WindowFlight, stall: int, most: int) -> list[list[int]]:
+    """The first actions of every distinct way to open the flight, as deep as there are at most
+    ``most`` of them: breadth-first over valid moves (the fallback's where a UAV is stalled), one
+    prefix per state (UAV positions, covered cells, turn) reached, in the order found. A prefix
+    that covers the map is kept and not extended. Leaves ``window`` restarted."""
+    level: list[list[int]] = [[]]
+    while True:
+        deeper, seen = [], set()
+        for prefix in level:
+            flight.fly_prefix(window, prefix, stall)
+            if window.left == 0:
+                deeper.append(prefix)
+                continue
+            here = window.pos[window.turn]
+            if window.streak[window.turn] >= stall:
+                window.observe()
+                moves = [window.shortest_move()]
+            else:
+                moves = [a for a in range(len(window.valid[here])) if window.valid[here, a]]
+            for action in moves:
+                flight.fly_prefix(window, [*prefix, action], stall)
+                state = (window.pos.tobytes(), window.uncovered.tobytes(), window.turn)
+                if state not in seen:
+                    seen.add(state)
+                    deeper.append([*prefix, action])
+        if len(deeper) > most or deeper == level:
+            window.restart()
+            return level
+        level = deeper
 
 
 def _fly_window(net, layout, rollouts, temperature, generator, stall, budget, deadline) -> list[Rollout]:
