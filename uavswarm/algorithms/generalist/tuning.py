@@ -1,18 +1,18 @@
 """Fine-tuning the generalist on one map by search and imitation (``tune_method=search``).
 
 A round: ``planner=policy``'s search (:func:`~uavswarm.algorithms.generalist.policy.search_alone`,
-its endgame included, ``tune_flights`` flights, no time limit, so a round is the same on every
-run) flies the map with
-the current network; the shortest flight found in any round so far is then imitated for
-``tune_updates`` Adam steps of DQfD's large-margin loss (:func:`~uavswarm.algorithms.generalist.
-trainer.margin_loss`) on all its states, so that the network's greedy flight becomes that flight.
-The next round's search starts from there: its branches and redraws leave the best flight where
-the tuned network now acts differently from the generalist, and find what the zero-shot search,
-bound to the generalist's moves, cannot. This is expert iteration on a single map with the
-policy-guided search as the expert. It stops after ``tune_rounds`` rounds, or after
-``tune_patience`` rounds in a row without a shorter flight. With ``tune_mode=local`` every UAV
-flies its own copy of the generalist (:class:`~uavswarm.algorithms.generalist.net.LocalQNets`,
-the paper's local mode), and each copy imitates only its own UAV's moves of the best flight.
+its openings and endgame included, ``tune_flights`` flights, no time limit, so a round is the same
+on every run) flies the map with the current network; the shortest flight found in any round so far
+is then imitated for ``tune_updates`` Adam steps of DQfD's large-margin loss
+(:func:`~uavswarm.algorithms.generalist.trainer.margin_loss`) on all its states, so that the
+network's greedy flight becomes that flight. The next round's search starts from there: its branches
+and redraws leave the best flight where the tuned network now acts differently from the generalist,
+and find what the zero-shot search, bound to the generalist's moves, cannot. This is expert
+iteration on a single map with the policy-guided search as the expert. It stops after
+``tune_rounds`` rounds, or after ``tune_patience`` rounds in a row without a shorter flight. With
+``tune_mode=local`` every UAV flies its own copy of the generalist
+(:class:`~uavswarm.algorithms.generalist.net.LocalQNets`, the paper's local mode), and each copy
+imitates only its own UAV's moves of the best flight.
 
 TorchRL has no search-and-imitate loop; the pieces are the generalist's own search and the
 margin loss the DQN trainer already adds to TorchRL's ``DQNLoss``. The weights whose greedy flight
