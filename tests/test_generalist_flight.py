@@ -298,6 +298,22 @@ def test_the_search_flies_every_opening_first():
     assert moves.covered and moves.total_actions == best.total_actions
 
 
+def test_a_plan_of_the_greedy_flight_alone_builds_no_openings(monkeypatch):
+    """``rollouts=0`` flies the greedy flight only, so the search does not walk the openings
+    (a few tens of milliseconds on a 9x9 map, as long as the flight itself); with flights it does."""
+    torch.manual_seed(0)
+    net = WindowQNet(5, 8, 32).eval()
+    layout = load_map("6x6", 2)
+    walked = []
+    real = policy.openings
+    monkeypatch.setattr(policy, "openings", lambda *args: walked.append(args) or real(*args))
+    never = lambda: False  # noqa: E731
+    greedy, best, flown = policy.search_alone(net, layout, 0, (0.5,), torch.Generator().manual_seed(0), never)
+    assert not walked and greedy == best and flown == 1
+    policy.search_alone(net, layout, 4, (0.5,), torch.Generator().manual_seed(0), never)
+    assert len(walked) == 1
+
+
 def test_a_search_of_branches_alone_ends_at_a_flight_no_one_move_change_shortens():
     """``kinds=("branch",)``: the best flight replays to its length, is no longer than the greedy
     flight, and no branch of it, completed greedily and flown without a bound, lands shorter;

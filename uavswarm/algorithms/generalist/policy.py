@@ -197,7 +197,8 @@ def search_alone(
     pending = branches(window, best.actions, stall, generator)
     only_branches = tuple(kinds) == ("branch",)
     most = min(opening, OPENING_WORK // layout.free_cells)  # an opening's flight costs more the larger the map
-    queue = openings(window, stall, most) if most and window.n > 1 and not only_branches else []
+    # no openings for a plan of the greedy flight alone (rollouts=0): nothing would fly them
+    queue = openings(window, stall, most) if rollouts and most and window.n > 1 and not only_branches else []
     queue.reverse()  # popped from the end: the first opening first
     count = started = 0
     while started < rollouts and best.total_actions > floor and not deadline():
