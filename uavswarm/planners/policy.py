@@ -1,26 +1,26 @@
 """``planner=policy``: the generalist policy flies the map, with an optional search at plan time.
 
-The greedy flight of the checkpoint's policy comes first (every valid move scored, the best
-taken; the fallback of :mod:`uavswarm.algorithms.generalist.policy` finishes any coverage the
-policy stalls on). With ``rollouts=K`` the search flies ``K`` more flights, from the stream
-``seed``, until the ``K`` are flown or the time limit passes (a flight still in the air then is
-dropped), and keeps the flight with the fewest total actions (the greedy one on ties). Moves are
-drawn from the softmax of the Q-values at the temperatures ``SEARCH_TEMPERATURES`` (0.05 to 1.5).
-On a map of up to :data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` free cells
-(:func:`~uavswarm.algorithms.generalist.policy.search_alone`) the flights fly eight at a time,
-from one distance matrix, in turn of three kinds: drawn whole; the best flight so far up to a
-random point, the rest drawn; the best flight with one move changed (every such change in turn,
-in a drawn order), the rest greedy. With several UAVs, the greedy completions of every distinct
-opening come first (``opening``, at most 256: the states reached by the first moves, as many
-moves deep as there are at most that many). A flight is given up once it cannot land in fewer actions
-than the best (its actions plus a lower bound on the actions it has still to fly reach the
-best's), and the search ends early when the best flight reaches the lower bound from the
-starts, so it is optimal. When no one-move change shortens the best flight, the endgame
+The greedy flight of the checkpoint's policy comes first (every valid move scored, the best taken;
+the fallback of :mod:`uavswarm.algorithms.generalist.policy` finishes any coverage the policy stalls
+on). With ``rollouts=K`` the search flies ``K`` more flights, from the stream ``seed``, until the
+``K`` are flown or the time limit passes (a flight still in the air then is dropped), and keeps the
+flight with the fewest total actions (the greedy one on ties). Moves are drawn from the softmax of
+the Q-values at the temperatures ``SEARCH_TEMPERATURES`` (0.05 to 1.5). On a map of up to
+:data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS` free cells
+(:func:`~uavswarm.algorithms.generalist.policy.search_alone`) the flights fly eight at a time, from
+one distance matrix, in turn of three kinds: drawn whole; the best flight so far up to a random
+point, the rest drawn; the best flight with one move changed (every such change in turn, in a drawn
+order), the rest greedy. With several UAVs, the greedy completions of every distinct opening come
+first (``opening``, at most 256: the states reached by the first moves, as many moves deep as there
+are at most that many). A flight is given up once it cannot land in fewer actions than the best (its
+actions plus a lower bound on the actions it has still to fly reach the best's), and the search ends
+early when the best flight reaches the lower bound from the starts, so it is optimal. When no
+one-move change shortens the best flight, the endgame
 (:mod:`~uavswarm.algorithms.generalist.endgame`; ``endgame=False`` leaves it out) flies its end
-again by exact branch and bound where that is shorter. On a larger map they fly whole, side by side in batches
-(:func:`search_batch`: fewer flights the larger the map, so that a batch ends within seconds),
-flight ``i`` of a batch at temperature ``SEARCH_TEMPERATURES[i mod 8]``. Given the seed and
-``K``, and a time limit that is not reached, the plan is the same on every run.
+again by exact branch and bound where that is shorter. On a larger map they fly whole, side by side
+in batches (:func:`search_batch`: fewer flights the larger the map, so that a batch ends within
+seconds), flight ``i`` of a batch at temperature ``SEARCH_TEMPERATURES[i mod 8]``. Given the seed
+and ``K``, and a time limit that is not reached, the plan is the same on every run.
 """
 
 from __future__ import annotations

@@ -155,9 +155,9 @@ def search_alone(
     ``deadline()``. With several UAVs the first are the greedy completions of the map's
     :func:`openings` (at most ``opening`` of them, and at most :data:`OPENING_WORK` over its free
     cells; ``opening=0``: none): the first moves of the UAVs side by side, which a one-move
-    change cannot rearrange. Then flight ``i`` is of kind ``SEARCH_KINDS[i mod 3]``: drawn
-    whole, or a redraw of the best flight's end (each at temperature ``temperatures[(i // 3) mod len]``), or a
-    branch of the best flight (:func:`branches`, the next in turn) flown greedily after the
+    change cannot rearrange (only when there are flights to fly). Then flight ``i`` is of kind
+    ``SEARCH_KINDS[i mod 3]``: drawn whole, or a redraw of the best flight's end (each at
+    temperature ``temperatures[(i // 3) mod len]``), or a branch of the best flight (:func:`branches`, the next in turn) flown greedily after the
     changed move. The best flight is the one with the fewest actions among those whose batch has
     landed; a flight is given up as soon as it cannot land in fewer actions than the best flight
     (:func:`~uavswarm.algorithms.generalist.flight.fly_many`'s ``bound``). The greedy flight, the
