@@ -151,18 +151,18 @@ def search_alone(
     opening: int = OPENING_STATES,
 ) -> tuple[Rollout, Rollout, int]:
     """``planner=policy``'s flights where :func:`flies_alone`, all from one distance matrix: the
-    greedy flight, then up to ``rollouts`` more, ``together`` at a time, until
-    ``deadline()``. With several UAVs the first are the greedy completions of the map's
-    :func:`openings` (at most ``opening`` of them, and at most :data:`OPENING_WORK` over its free
-    cells; ``opening=0``: none): the first moves of the UAVs side by side, which a one-move
-    change cannot rearrange (only when there are flights to fly). Then flight ``i`` is of kind
-    ``SEARCH_KINDS[i mod 3]``: drawn whole, or a redraw of the best flight's end (each at
-    temperature ``temperatures[(i // 3) mod len]``), or a branch of the best flight (:func:`branches`, the next in turn) flown greedily after the
+    greedy flight, then up to ``rollouts`` more, ``together`` at a time, until ``deadline()``. With
+    several UAVs the first are the greedy completions of the map's :func:`openings` (at most
+    ``opening`` of them, and at most :data:`OPENING_WORK` over its free cells; ``opening=0``: none):
+    the first moves of the UAVs side by side, which a one-move change cannot rearrange (only when
+    there are flights to fly). Then flight ``i`` is of kind ``SEARCH_KINDS[i mod 3]``: drawn whole,
+    or a redraw of the best flight's end (each at temperature ``temperatures[(i // 3) mod len]``),
+    or a branch of the best flight (:func:`branches`, the next in turn) flown greedily after the
     changed move. The best flight is the one with the fewest actions among those whose batch has
     landed; a flight is given up as soon as it cannot land in fewer actions than the best flight
     (:func:`~uavswarm.algorithms.generalist.flight.fly_many`'s ``bound``). The greedy flight, the
-    best flight and the number of flights flown to their end or given up. It stops early when
-    the best flight reaches the lower bound from the starts
+    best flight and the number of flights flown to their end or given up. It stops early when the
+    best flight reaches the lower bound from the starts
     (:meth:`~uavswarm.algorithms.generalist.flight.WindowFlight.least_actions_left`): it is optimal.
     With ``endgame`` (the default), once every branch of the best flight has flown and none is
     shorter (a local optimum of the one-move changes), the endgame
