@@ -38,7 +38,7 @@ from uavswarm.task.generator import MapSpec, generate_map
 from uavswarm.task.maps import MOVES, load_map
 from uavswarm.task.replay import replay
 from uavswarm.task.suite import TRAINING_SEED_LIMIT, case, held_out
-from uavswarm.task.turns import N_PLANES, TurnCoverageEnv
+from uavswarm.task.turns import N_PLANES, SPREAD, TurnCoverageEnv
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -88,6 +88,19 @@ def test_distance_field_equals_bfs_on_a_batch_of_different_maps():
                 want = expected.get((r, c), UNREACHABLE) if r < 9 and c < 11 else UNREACHABLE
                 assert field[b, r, c] == want
     assert (DistanceGraph(free).field(np.zeros_like(free)) == UNREACHABLE).all()
+    # with a start value per source (multiples of 1/8, as the target field's): min of |cell, s| + offset[s]
+    offset = np.zeros(free.shape)
+    for b in range(2):
+        for k, (r, c) in enumerate(chosen[b]):
+            offset[b, r, c] = [0.0, 2.625, 40.125][k]
+    field = DistanceGraph(free).offset_field(sources, offset)
+    for b, m in enumerate(maps):
+        reach = [(bfs(m.grid, [cell]), offset[b][cell]) for cell in chosen[b]]
+        for r in range(10):
+            for c in range(12):
+                want = min((d[(r, c)] + o for d, o in reach if (r, c) in d), default=UNREACHABLE)
+                assert field[b, r, c] == want
+    assert (DistanceGraph(free).offset_field(np.zeros_like(free), offset) == UNREACHABLE).all()
 
 
 def paper_maps(k: int):
@@ -300,6 +313,11 @@ def test_bad_checkpoints_are_one_error(tmp_path, checkpoint):
     torch.save({"format": 1, "kind": "dqn"}, other)
     with pytest.raises(UavswarmError, match="not a generalist policy checkpoint"):
         make_plan(layout, "policy", checkpoint=str(other))
+    older = tmp_path / "older.pt"  # weights trained on the share field, before the target field
+    saved = torch.load(checkpoint, weights_only=True)
+    torch.save({**saved, "format": 1}, older)
+    with pytest.raises(UavswarmError, match="not a generalist policy checkpoint of this version"):
+        make_plan(layout, "policy", checkpoint=str(older))
     with pytest.raises(UavswarmError, match="non-negative integer"):
         make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=-1)
 
@@ -311,20 +329,10 @@ def test_fields_of_dataclass_are_all_in_the_yaml():
     assert {f.name for f in dataclasses.fields(GeneralistConfig)} == set(documented) - {"hydra", "out"}
 
 
-def test_teacher_moves_into_the_share_and_the_margin_loss_pulls_towards_it():
-
+def test_the_margin_loss_pulls_towards_the_teacher():
     layout = load_map("8x8", 3)
     env = TurnCoverageEnv(lambda k: layout, 1, 8, 8, 3)
     td = env.reset()
-    for _ in range(7):  # a few moves in, the UAVs' shares differ
-        td = env.step(td.set("action", env.shortest_moves()))["next"]
-    share = env.fields()["share"].view(-1)
-    here = int(env.pos[0, env.turn[0]])
-    teacher = int(td["teacher"][0])
-    assert td["action_mask"][0, teacher]
-    dr, dc = MOVES[teacher]
-    there = (here // 8 + dr) * 8 + here % 8 + dc
-    assert share[there] == share[here] - 1  # one step nearer the share's nearest uncovered cell
 
     class Fixed(torch.nn.Module):
         def __init__(self, q):
@@ -375,17 +383,58 @@ def test_a_deadline_drops_the_flights_still_in_the_air(checkpoint):
     assert plan.covered and 1 <= plan.details["flights"] < 1001  # the greedy flight is always flown
 
 
+def independent_target(env: TurnCoverageEnv, layout) -> dict[tuple[int, int], float]:
+    """The target field by plain BFS over the grid: ``min over uncovered c of |x, c| - SPREAD
+    d_others(c)``, ``d_others`` the environment's unreachable where no other UAV gets."""
+    H, W, n, u = layout.height, layout.width, int(env.n_uavs[0]), int(env.turn[0])
+    cells = [divmod(int(p), W) for p in env.pos[0, :n]]
+    d_others = bfs(layout.grid, [cell for k, cell in enumerate(cells) if k != u])
+    target: dict[tuple[int, int], float] = {}
+    for r, c in ((r, c) for r in range(H) for c in range(W) if env.free[0, r, c] and not env.visited[0, r, c]):
+        pull = SPREAD * d_others.get((r, c), UNREACHABLE)
+        for cell, d in bfs(layout.grid, [(r, c)]).items():
+            target[cell] = min(target.get(cell, float("inf")), d - pull)
+    return target
+
+
+@pytest.mark.parametrize("uavs", [1, 3, 6])
+def test_the_target_field_pulls_each_uav_away_from_the_others(uavs):
+    """The teacher's field equals a plain BFS computation at every step of the teacher's flight,
+    one UAV (the nearest uncovered cell), three and six; its observation planes and scalar follow it."""
+    layout = generate_map(MapSpec(9, 10, 0.2, "blocks", "corner", uavs, seed=3))
+    env = TurnCoverageEnv(lambda k: layout, 1, 9, 10, uavs)
+    td = env.reset()
+    W, r = 10, env.radius
+    steps = 0
+    while not bool(td["terminated"][0, 0]):
+        f = env.fields()
+        expected = independent_target(env, layout)
+        got = {(k // W, k % W): float(v) for k, v in enumerate(f["target"].view(-1)) if env.free.view(-1)[k]}
+        assert got == {cell: expected.get(cell, UNREACHABLE) for cell in got}
+        here = divmod(int(env.pos[0, env.turn[0]]), W)
+        rel = td["observation"][0, 5]
+        for (dr, dc), cell in ((d, (here[0] + d[0], here[1] + d[1])) for d in [(0, 1), (1, 0), (-2, 1)]):
+            if cell in got:
+                value = min(max(got[cell] - got[here], -r), r) / r
+                assert float(rel[r + dr, r + dc]) == pytest.approx(value, abs=1e-6)
+        d_unc = float(f["uncovered"].view(-1)[int(env.pos[0, env.turn[0]])])
+        assert float(td["scalars"][0, 1]) == pytest.approx(max(got[here] - d_unc, -64.0) / 16.0)
+        td = env.step(td.set("action", td["teacher"]))["next"]
+        steps += 1
+    assert steps > 60
+
+
 def test_the_teacher_keeps_to_the_edge_of_what_is_left():
-    """Of the moves along a shortest path into the UAV's share, the teacher takes the one onto
-    the cell with the fewest uncovered neighbours, the first in action order on ties (checked
-    against a count over the grid at every step of a flight)."""
+    """Of the moves that lower the target field most, the teacher takes the one onto the cell
+    with the fewest uncovered neighbours, the first in action order on ties (checked against a
+    count over the grid at every step of a flight)."""
     layout = generate_map(MapSpec(9, 10, 0.2, "mixed", "corner", 2, seed=4))
     env = TurnCoverageEnv(lambda k: layout, 1, 9, 10, 2)
     td = env.reset()
     H, W = 9, 10
     ties_seen = 0
     while not bool(td["terminated"][0, 0]):
-        share = env.fields()["share"].view(-1)
+        target = env.fields()["target"].view(-1)
         uncovered = (env.free & ~env.visited)[0]
         here = int(env.pos[0, env.turn[0]])
         scores = {}
@@ -393,36 +442,12 @@ def test_the_teacher_keeps_to_the_edge_of_what_is_left():
             r, c = here // W + dr, here % W + dc
             if 0 <= r < H and 0 <= c < W and env.free[0, r, c]:
                 around = sum(bool(uncovered[r + u, c + v]) for u, v in MOVES[:4] if 0 <= r + u < H and 0 <= c + v < W)
-                scores[a] = (float(share[r * W + c]), around, a)
-        nearest = min(s[0] for s in scores.values())
-        ties_seen += sum(s[0] == nearest for s in scores.values()) > 1
+                scores[a] = (float(target[r * W + c]), around, a)
+        lowest = min(s[0] for s in scores.values())
+        ties_seen += sum(s[0] == lowest for s in scores.values()) > 1
         assert int(td["teacher"][0]) == min(scores.values())[2]
         td = env.step(td.set("action", td["teacher"]))["next"]
     assert ties_seen > 10  # the rule was put to the test
-
-
-def test_a_uav_whose_share_is_empty_heads_for_the_cells_farthest_from_the_others():
-    """Where every uncovered cell is nearer to another UAV, the teacher's move is one step nearer
-    to the uncovered cells whose path to the nearest other UAV is longest (checked with a plain
-    BFS over the grid at every such step of a six-UAV flight)."""
-    layout = generate_map(MapSpec(14, 14, 0.2, "blocks", "corner", 6, seed=1))
-    env = TurnCoverageEnv(lambda k: layout, 1, 14, 14, 6)
-    td = env.reset()
-    empty_seen = 0
-    while not bool(td["terminated"][0, 0]):
-        u, n = int(env.turn[0]), int(env.n_uavs[0])
-        cells = [divmod(int(p), 14) for p in env.pos[0, :n]]
-        uncovered = [(r, c) for r in range(14) for c in range(14) if env.free[0, r, c] and not env.visited[0, r, c]]
-        d_self = bfs(layout.grid, [cells[u]])
-        d_others = bfs(layout.grid, [cell for k, cell in enumerate(cells) if k != u])
-        if all(d_others[c] < d_self[c] for c in uncovered):
-            empty_seen += 1
-            farthest = max(d_others[c] for c in uncovered)
-            to_target = bfs(layout.grid, [c for c in uncovered if d_others[c] == farthest])
-            dr, dc = MOVES[int(td["teacher"][0])]
-            assert to_target[(cells[u][0] + dr, cells[u][1] + dc)] == to_target[cells[u]] - 1
-        td = env.step(td.set("action", td["teacher"]))["next"]
-    assert empty_seen > 20  # the rule was put to the test
 
 
 @pytest.mark.parametrize("mode", ["global", "local"])

@@ -40,6 +40,7 @@ class DistanceGraph:
         ones = np.ones(rows.size, dtype=np.float64)
         self.graph = coo_matrix((ones, (rows, cols)), shape=(flat.size, flat.size)).tocsr()
         self.free = flat
+        self._edges = (rows, cols)
 
     def field(self, sources: np.ndarray) -> np.ndarray:
         """Path length ``[B, H, W]`` (float32) from every cell to the nearest free source of
@@ -49,5 +50,29 @@ class DistanceGraph:
         if start.size == 0:
             return np.full(self.shape, UNREACHABLE, dtype=np.float32)
         dist = dijkstra(self.graph, directed=True, indices=start, unweighted=True, min_only=True)
+        dist[~np.isfinite(dist) | ~self.free] = UNREACHABLE
+        return dist.astype(np.float32).reshape(self.shape)
+
+    def offset_field(self, sources: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        """``min`` over the free sources ``s`` of ``sources`` ``[B, H, W]`` (in a cell's own map) of
+        ``|cell, s| + offset[s]``, ``offset`` ``[B, H, W]`` non-negative: float32, exact for
+        multiples of 1/8 below 2**21; :data:`UNREACHABLE` where no source reaches.
+
+        SciPy's multi-source search takes no start values, so: one Dijkstra from a virtual node
+        joined to every source by an edge of weight ``offset + 1`` (an edge of weight 0 would be
+        no edge), the 1 taken off after."""
+        start = np.flatnonzero(sources.reshape(-1) & self.free)
+        if start.size == 0:
+            return np.full(self.shape, UNREACHABLE, dtype=np.float32)
+        size = self.free.size
+        rows, cols = self._edges
+        graph = coo_matrix(
+            (
+                np.concatenate([np.ones(rows.size), offset.reshape(-1)[start].astype(np.float64) + 1.0]),
+                (np.concatenate([rows, np.full(start.size, size)]), np.concatenate([cols, start])),
+            ),
+            shape=(size + 1, size + 1),
+        ).tocsr()
+        dist = dijkstra(graph, directed=True, indices=size)[:size] - 1.0
         dist[~np.isfinite(dist) | ~self.free] = UNREACHABLE
         return dist.astype(np.float32).reshape(self.shape)

@@ -19,18 +19,19 @@ one network reads every map size:
    near to as any other UAV (by path length: its share of the map);
 4. distance to the nearest uncovered cell, relative to the acting UAV's own
    (``clamp(d - d_here, -r, r) / r``): the way to the nearest work;
-5. the same for the uncovered cells of its share; when its share has none (every uncovered cell
-   is nearer to another UAV), for the uncovered cells farthest from the other UAVs, which they
-   reach last;
+5. the same for the target field ``T(x) = min over uncovered c of |x, c| - SPREAD d_others(c)``:
+   the way to uncovered cells, each pulled nearer by how far the other UAVs are from it;
 6. ``clamp(d_others - d_self, -r, r) / r``: how much nearer the acting UAV is than the others.
 
-``teacher`` is the move a hand-written rule would take (a shortest path to the nearest target of
-plane 5, onto the cell with the fewest uncovered neighbours among such moves;
-:meth:`TurnCoverageEnv.shortest_moves`), which the generalist's
-large-margin loss imitates; ``scalars``: the acting UAV's distances (overall and within its share) to uncovered cells
-over 16, the uncovered fraction, the share's fraction of it, and the swarm size over 8. The
-distances come from :func:`~uavswarm.task.fields.distance_field`, so they are path lengths
-around obstacles over the whole map, whatever the window shows.
+``teacher`` is the move a hand-written rule would take (down the target field ``T``, onto the
+cell with the fewest uncovered neighbours among the moves that lower it most;
+:meth:`TurnCoverageEnv.shortest_moves`), which the generalist's large-margin loss imitates.
+Every action counts, an idle UAV's too, so total actions are about ``n`` times the makespan:
+the rule sends each UAV to work the others reach last. ``scalars``: the acting UAV's distance to
+the nearest uncovered cell over 16, ``T`` at its cell minus that distance (clamped to -64) over
+16, the uncovered fraction, the fraction of it the acting UAV is nearest to (its share), and
+the swarm size over 8. The distances are path lengths around obstacles over the whole map
+(:mod:`~uavswarm.task.fields`), whatever the window shows.
 """
 
 from __future__ import annotations
@@ -50,6 +51,10 @@ N_MOVES = 4
 N_PLANES = 7
 N_SCALARS = 5
 DEFAULT_RADIUS = 5
+# the teacher's pull away from the other UAVs: an uncovered cell d steps from the nearest other
+# UAV counts as SPREAD * d steps nearer (5/8, exact in float; chosen on the development maps,
+# ``python -m uavswarm.planners.generalist_teacher``)
+SPREAD = 0.625
 
 
 def default_max_actions(free_cells: int, uavs: int, height: int, width: int) -> int:
@@ -215,9 +220,9 @@ class TurnCoverageEnv(EnvBase):
 
     # ------------------------------------------------------------------ observation
     def fields(self) -> dict[str, torch.Tensor]:
-        """Distance fields ``[B, H, W]`` for the acting UAV: ``self``, ``others``, ``uncovered``,
-        ``share`` (its share's uncovered cells; for an empty share, the uncovered cells farthest
-        from the other UAVs), and the share mask ``mine``; cached until the next step or reset."""
+        """Fields ``[B, H, W]`` for the acting UAV: the distances ``self``, ``others``,
+        ``uncovered``, the target field ``target`` (module docstring; :data:`UNREACHABLE` where no
+        uncovered cell is reached) and the share mask ``mine``; cached until the next step or reset."""
         if self._fields is not None:
             return self._fields
         B, H, W, N, dev = self.batch_size[0], self.height, self.width, self.max_uavs, self.device
@@ -237,19 +242,16 @@ class TurnCoverageEnv(EnvBase):
             return torch.from_numpy(graph.field(sources.view(B, H, W).cpu().numpy())).to(dev)
 
         d_self, d_others, d_unc = field(me), field(others), field(uncovered)
-        mine = self.free & (d_self <= d_others)
-        share_cells = uncovered & mine
-        empty = ~share_cells.flatten(1).any(1)
-        # an empty share: the uncovered cells farthest from the other UAVs, the ones they reach last
-        far = torch.where(uncovered, d_others, -1.0)
-        farthest = uncovered & (far >= far.flatten(1).max(1).values[:, None, None])
-        share_cells = torch.where(empty[:, None, None], farthest, share_cells)
+        # T = min |x, c| - SPREAD d_others(c), as a search from offsets SPREAD (UNREACHABLE - d_others) >= 0
+        offset = SPREAD * (UNREACHABLE - d_others.cpu().numpy().astype("float64"))
+        pulled = torch.from_numpy(graph.offset_field(uncovered.view(B, H, W).cpu().numpy(), offset)).to(dev)
+        target = torch.where(pulled >= UNREACHABLE, UNREACHABLE, pulled - SPREAD * UNREACHABLE)
         self._fields = {
             "self": d_self,
             "others": d_others,
             "uncovered": d_unc,
-            "share": field(share_cells),
-            "mine": mine,
+            "target": target,
+            "mine": self.free & (d_self <= d_others),
         }
         return self._fields
 
@@ -260,7 +262,7 @@ class TurnCoverageEnv(EnvBase):
         here = self.pos[rows, self.turn]
         hr, hc = here // W, here % W
         d_unc_here = f["uncovered"].view(B, -1)[rows, here]
-        d_share_here = f["share"].view(B, -1)[rows, here]
+        target_here = f["target"].view(B, -1)[rows, here]
         counts = torch.zeros(B, H * W, device=dev)
         active = torch.arange(self.max_uavs, device=dev) < self.n_uavs[:, None]
         counts.scatter_add_(1, self.pos, active.float())
@@ -278,7 +280,7 @@ class TurnCoverageEnv(EnvBase):
                 counts.view(B, H, W),
                 f["mine"].float(),
                 relative(f["uncovered"], d_unc_here),
-                relative(f["share"], d_share_here),
+                relative(f["target"], target_here),
                 torch.where(self.free, (f["others"] - f["self"]).clamp(-r, r) / r, 0.0),
             ],
             dim=1,
@@ -295,7 +297,7 @@ class TurnCoverageEnv(EnvBase):
         scalars = torch.stack(
             [
                 torch.where(d_unc_here >= UNREACHABLE, 0.0, d_unc_here).clamp(max=64.0) / 16.0,
-                torch.where(d_share_here >= UNREACHABLE, 0.0, d_share_here).clamp(max=64.0) / 16.0,
+                torch.where(target_here >= UNREACHABLE, 0.0, target_here - d_unc_here).clamp(min=-64.0) / 16.0,
                 n_unc / self.free_cells.float(),
                 share / n_unc.clamp(min=1.0),
                 self.n_uavs.float() / 8.0,
@@ -307,7 +309,7 @@ class TurnCoverageEnv(EnvBase):
                 "observation": window.contiguous(),
                 "scalars": scalars,
                 "action_mask": self.valid_moves(),
-                "teacher": self.shortest_moves("share"),
+                "teacher": self.shortest_moves("target"),
                 "uav": self.turn.clone(),
                 "total_actions": self.actions[:, None].clone(),
                 "coverage": (1.0 - self.left.float() / self.free_cells.float())[:, None],
@@ -317,22 +319,23 @@ class TurnCoverageEnv(EnvBase):
         )
 
     def shortest_moves(self, field: str = "uncovered") -> torch.Tensor:
-        """``[B]``: a valid move of the acting UAV along a shortest path to the nearest source of
-        ``field``. ``uncovered`` (any uncovered cell: the documented fallback of
-        ``planner=policy``): the first such move in action order. ``share`` (the uncovered cells
-        of its share, or when it has none those farthest from the other UAVs: the teacher the
-        generalist imitates): of those moves, the one onto the cell with the fewest uncovered
-        neighbours, then the first, so that the UAV keeps to the edge of what is left and leaves
-        no single cells behind (``python -m uavswarm.planners.generalist_teacher`` measures the rule)."""
+        """``[B]``: a valid move of the acting UAV down the field ``field``. ``uncovered`` (a
+        shortest path to the nearest uncovered cell: the documented fallback of ``planner=policy``):
+        the first such move in action order. ``target`` (the teacher the generalist imitates):
+        of the moves that lower :meth:`fields`' ``target`` most, the one onto the cell with the
+        fewest uncovered neighbours, then the first, so that the UAV keeps to the edge of what is
+        left and leaves no single cells behind (``python -m uavswarm.planners.generalist_teacher``
+        measures the rule)."""
         B = self.batch_size[0]
         d = self.fields()[field].view(B, -1)
         rows = torch.arange(B, device=self.device)
         here = self.pos[rows, self.turn]
         target = (here[:, None] + self._offset).clamp(0, d.shape[1] - 1)
         near = d.gather(1, target).masked_fill(~self.valid_moves(), float("inf"))
-        if field == "share":
-            # path lengths are integers below 2**20: near * 8 + (at most 4) orders exactly in float32
-            near = near * 8 + self._uncovered_neighbours().view(B, -1).gather(1, target)
+        if field == "target":
+            # a move changes T by a multiple of 1/8 in [-1, 1]: (T - T_here) * 32 + (at most 3) orders exactly
+            step = (near - d[rows, here][:, None]) * 32
+            near = step + self._uncovered_neighbours().view(B, -1).gather(1, target)
         return near.argmin(1)  # argmin takes the first of equal values
 
     def _uncovered_neighbours(self) -> torch.Tensor:

@@ -25,7 +25,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 
 from uavswarm.task.maps import MOVES, Map
-from uavswarm.task.turns import N_MOVES, N_PLANES
+from uavswarm.task.turns import N_MOVES, N_PLANES, SPREAD
 
 MAX_FREE_CELLS = 4096
 # "no path" in the int16 distance matrix. The environment's UNREACHABLE (1e6) only ever enters
@@ -174,6 +174,21 @@ class WindowFlight:
         bound = int(to_sources.min()) + 2 * reach  # in Python: FAR + anything overflows int16
         return rows[:, sources[to_sources <= bound]].min(axis=1)
 
+    def _target(
+        self, rows: np.ndarray, sources: np.ndarray, d_self: np.ndarray, d_others: np.ndarray, reach: int
+    ) -> np.ndarray:
+        """The environment's target field ``min |x, c| - SPREAD d_others(c)`` over the uncovered
+        ``sources``, float32 (exact: multiples of 1/8), on the queries of ``rows`` (see
+        :meth:`_field`; :data:`FAR` stands for the environment's unreachable, which enters the
+        observation only through clipped differences and the clamped scalar). As there, a source
+        best for a query lies within ``2 reach`` of the best value at the UAV's own cell."""
+        if sources.size == 0:
+            return np.full(rows.shape[0], FAR, dtype=np.float32)
+        pull = (SPREAD * d_others[sources]).astype(np.float32)
+        at_self = d_self[sources] - pull
+        keep = at_self <= float(at_self.min()) + 2 * reach
+        return (rows[:, sources[keep]] - pull[keep]).min(axis=1)
+
     def observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The acting UAV's window ``[7, K, K]``, scalars ``[5]`` and valid moves ``[4]``."""
         W, r, n, u = self.W, self.r, self.n, self.turn
@@ -184,20 +199,14 @@ class WindowFlight:
         d_others = self.dist[self.index[others]].min(axis=0) if others.size else np.full_like(d_self, FAR)
         mine = d_self <= d_others
         uncovered = np.flatnonzero(self.uncovered)
-        mine_uncovered = mine[uncovered]
-        if mine_uncovered.any():
-            share_cells = uncovered[mine_uncovered]
-        else:  # the environment's empty share: the uncovered cells farthest from the other UAVs
-            far = d_others[uncovered]
-            share_cells = uncovered[far == far.max()] if uncovered.size else uncovered
 
         on_free, targets, neighbours = self._window(here)
         nt = targets.size
         reach = int(d_self[targets].max())  # the window's neighbours and the UAV's own cell are among them
         rows = self.dist[np.concatenate([targets, neighbours, [me]])]
         d_unc = self._field(rows, uncovered, d_self, reach).astype(np.float32)
-        d_share = self._field(rows, share_cells, d_self, reach).astype(np.float32)
-        d_unc_here, d_share_here = d_unc[-1], d_share[-1]
+        target = self._target(rows, uncovered, d_self, d_others, reach)
+        d_unc_here, target_here = d_unc[-1], target[-1]
         near = np.full(N_MOVES, np.inf)
         near[self.valid[here]] = d_unc[nt:-1]
         self._near = near
@@ -212,7 +221,7 @@ class WindowFlight:
         planes[3, on_free] = mine[targets]
         relative = np.empty((3, nt), dtype=np.float32)
         np.subtract(d_unc[:nt], d_unc_here, out=relative[0])
-        np.subtract(d_share[:nt], d_share_here, out=relative[1])
+        np.subtract(target[:nt], target_here, out=relative[1])
         np.subtract(d_others[targets], d_self[targets], out=relative[2], casting="unsafe")
         rf = np.float32(r)
         np.minimum(np.maximum(relative, -rf, out=relative), rf, out=relative)
@@ -224,9 +233,9 @@ class WindowFlight:
         scalars = np.array(
             [
                 min(0.0 if d_unc_here >= FAR else d_unc_here, 64.0),
-                min(0.0 if d_share_here >= FAR else d_share_here, 64.0),
+                0.0 if d_unc_here >= FAR else max(target_here - d_unc_here, -64.0),
                 n_unc,
-                int(mine_uncovered.sum()),
+                int(mine[uncovered].sum()),
                 n,
             ],
             dtype=np.float32,

@@ -26,7 +26,7 @@ from uavswarm.errors import UavswarmError
 from uavswarm.task.maps import Map
 from uavswarm.task.turns import TurnCoverageEnv
 
-WEIGHTS_FORMAT = 1
+WEIGHTS_FORMAT = 2  # 2: the target field (plane 5, scalar 1) replaced the share field
 
 
 @dataclass(frozen=True)
