@@ -316,7 +316,7 @@ def test_bad_checkpoints_are_one_error(tmp_path, checkpoint):
     older = tmp_path / "older.pt"  # weights trained on the share field, before the target field
     saved = torch.load(checkpoint, weights_only=True)
     torch.save({**saved, "format": 1}, older)
-    with pytest.raises(UavswarmError, match="not a generalist policy checkpoint of this version"):
+    with pytest.raises(UavswarmError, match=r"of this version of uavswarm \(weights format 1, this version reads 2"):
         make_plan(layout, "policy", checkpoint=str(older))
     with pytest.raises(UavswarmError, match="non-negative integer"):
         make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=-1)

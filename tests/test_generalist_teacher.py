@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -45,3 +46,26 @@ def test_an_unknown_set_is_one_line_and_exit_2():
                           capture_output=True, text=True, timeout=120)  # fmt: skip
     assert done.returncode == 2
     assert done.stderr == "error: --sets: unknown set 'test' (choose from validation, dev-small, dev-large)\n"
+
+
+def test_the_command_flies_a_checkpoints_greedy_policy_instead(capsys, tmp_path):
+    """``--policy`` reports the greedy flights of the weights given, each counted as it replays."""
+    from uavswarm.algorithms.generalist.policy import fly_policy, load_weights
+
+    shipped = Path(__file__).parents[1] / "uavswarm" / "data" / "generalist.pt"
+    net, _ = load_weights(shipped)
+    maps = development_maps("small", 24)
+    lengths = []
+    for layout in maps:
+        flight = fly_policy(net, layout)[0]
+        n = len(layout.starts)
+        flown = replay(layout, [flight.actions[i::n] for i in range(n)])
+        assert flown.covered and flown.invalid_actions == 0
+        lengths.append(flown.total_actions)
+    main(["--sets", "dev-small", "--policy", str(shipped)])
+    mean = sum(k / m.free_cells for k, m in zip(lengths, maps, strict=True)) / len(maps)
+    assert capsys.readouterr().out.startswith(f"[policy] dev-small  24 maps: {mean:.4f} actions per free cell, ")
+    missing = str(tmp_path / "no.pt")
+    done = subprocess.run([sys.executable, "-m", "uavswarm.planners.generalist_teacher", "--policy", missing],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 2 and done.stderr == f"error: policy checkpoint not found: {missing}\n"

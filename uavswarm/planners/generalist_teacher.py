@@ -4,7 +4,8 @@
 ``teacher`` move at every step (with ``planner=policy``'s fallback after a stall) and prints, per
 set of maps, the mean total actions per free cell and the fallback moves. The teacher sets the
 greedy policy's quality (the network flies its flights), so a change of the rule is measured
-here first, without a training run. Sets:
+here first, without a training run. ``--policy CHECKPOINT`` flies that checkpoint's greedy
+policy instead (``planner=policy``'s flight), to see how near the trained network gets. Sets:
 
 * ``validation``: the suite's 12 validation maps (which also pick the training's weights);
 * ``dev-small``, ``dev-large``: 24 maps each, drawn exactly as the suite's test maps (same sizes,
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 
 import torch
 
-from uavswarm.algorithms.generalist.policy import flight_budget
+from uavswarm.algorithms.generalist.policy import flight_budget, fly_policy, load_weights
 from uavswarm.errors import UavswarmError, exit_on_user_error, one_line_parser_errors
 from uavswarm.task.maps import Map
 from uavswarm.task.suite import cases, generated_cases, held_out
@@ -83,17 +84,22 @@ def main(argv: list[str] | None = None) -> None:
         prog="python -m uavswarm.planners.generalist_teacher", description=__doc__.split("\n")[0]
     )
     parser.add_argument("--sets", default=",".join(SETS), help="comma-separated: " + ", ".join(SETS))
+    parser.add_argument("--policy", metavar="CHECKPOINT", help="fly this generalist checkpoint's greedy policy")
     one_line_parser_errors(parser)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     try:
+        fly, label = fly_teacher, "teacher"
+        if args.policy is not None:
+            net, _ = load_weights(args.policy)
+            fly, label = (lambda layout: fly_policy(net, layout)[0]), "policy"
         for name in (s.strip() for s in args.sets.split(",")):
             layouts = maps_of(name)
-            flights = [fly_teacher(layout) for layout in layouts]
+            flights = [fly(layout) for layout in layouts]
             per_cell = sum(len(f.actions) / m.free_cells for f, m in zip(flights, layouts, strict=True)) / len(layouts)
             stalled = sum(f.fallback_moves > 0 for f in flights)
             print(
-                f"[teacher] {name:<10} {len(layouts)} maps: {per_cell:.4f} actions per free cell, "
+                f"[{label}] {name:<10} {len(layouts)} maps: {per_cell:.4f} actions per free cell, "
                 f"{sum(f.fallback_moves for f in flights)} fallback moves on {stalled} map(s)",
                 flush=True,
             )

@@ -336,8 +336,13 @@ def load_weights(path: str | Path, device: str = "cpu"):
     except Exception as error:  # torch raises several kinds for a file that is not a checkpoint
         first = (str(error).strip().splitlines() or [type(error).__name__])[0]
         raise UavswarmError(f"{path}: not a readable policy checkpoint ({first[:200]})") from None
-    if not isinstance(saved, dict) or saved.get("kind") != "generalist" or saved.get("format") != WEIGHTS_FORMAT:
+    if not isinstance(saved, dict) or saved.get("kind") != "generalist":
         raise UavswarmError(f"{path}: not a generalist policy checkpoint of this version of uavswarm")
+    if saved.get("format") != WEIGHTS_FORMAT:
+        raise UavswarmError(
+            f"{path}: not a generalist policy checkpoint of this version of uavswarm (weights format "
+            f"{saved.get('format')!r}, this version reads {WEIGHTS_FORMAT}: train them again, make generalist)"
+        )
     try:
         settings = saved["settings"]
         net = (LocalQNets if "uavs" in settings else WindowQNet)(**settings)
