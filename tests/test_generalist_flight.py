@@ -13,6 +13,7 @@ import torch
 from uavswarm.algorithms.generalist import endgame, flight, policy
 from uavswarm.algorithms.generalist.net import LocalQNets, WindowQNet
 from uavswarm.algorithms.generalist.policy import branches, flight_budget, fly_policy
+from uavswarm.planners.generalist_teacher import TeacherFlight, fly_teacher
 from uavswarm.task.generator import MapSpec, generate_map
 from uavswarm.task.maps import MOVES, load_map, make_map
 from uavswarm.task.replay import replay
@@ -70,6 +71,38 @@ def test_all_pairs_equals_bfs_and_marks_what_no_path_joins():
     assert dist[index[0], index[8]] == flight.FAR  # the other room
     assert dist[index[3 * W + 8], index[5]] == 6 and (np.diag(dist) == 0).all()
     assert (dist == dist.T).all()
+
+
+# a corridor that winds over the map: its ends lie 30 steps apart, farther than height + width
+SNAKE = make_map(
+    "snake", [".......", "######.", ".......", ".######", ".......", "######.", "......."], 2, [[0, 0], [0, 0]]
+)
+
+
+def test_the_diameter_is_the_longest_shortest_path(monkeypatch):
+    """From the distance matrix and, as above MAX_FREE_CELLS, block by block (blocks of 4 here),
+    equal to the longest of the breadth-first path lengths; cells no path joins do not count."""
+    for layout in (SNAKE, TWO_ROOMS, load_map("9x9", 3)):
+        dist, _ = flight.all_pairs(flight.free_mask(layout))
+        longest = int(dist[dist < flight.FAR].max())
+        assert flight.diameter(layout) == longest
+        monkeypatch.setattr(flight, "MAX_FREE_CELLS", 0)
+        monkeypatch.setattr(flight, "DIAMETER_BLOCK", 4)
+        assert flight.diameter(layout) == longest
+        monkeypatch.undo()
+    assert flight.diameter(SNAKE) == 30 and flight.diameter(TWO_ROOMS) == 6
+
+
+def test_a_uav_crossing_a_long_way_is_not_stalled(monkeypatch):
+    """The stall is a map crossing: height + width, or the longest shortest path where walls make
+    it longer. On the snake the teacher's second UAV follows the first along the corridor, 29
+    actions without a new cell: no fallback; with a stall of height + width (14) its moves would
+    have been counted as the fallback's, the same moves."""
+    assert policy.default_stall(SNAKE) == 30 and policy.default_stall(load_map("8x8", 2)) == 16
+    flown = fly_teacher(SNAKE)
+    assert flown.fallback_moves == 0
+    monkeypatch.setattr(policy, "default_stall", lambda layout: layout.height + layout.width)
+    assert fly_teacher(SNAKE) == TeacherFlight(flown.actions, 15)
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -4,8 +4,8 @@
 breadth-first search each) and seven whole-map planes at every action, for a batch of replicas,
 through a TensorDict step. A single flight needs none of that: the network reads only the
 ``(2r+1) x (2r+1)`` window around the acting UAV and five scalars. :class:`WindowFlight`
-computes the all-pairs path lengths of the map's free cells once (SciPy's compiled BFS from
-every cell) for all the flights of a call, then per action takes the distance fields on the
+computes the all-pairs path lengths of the map's free cells once per map (SciPy's compiled BFS
+from every cell; :func:`distances` keeps the last two), then per action takes the distance fields on the
 window's cells alone as minima over rows of that matrix, in NumPy. Its observations are the
 environment's, value for value (float32, same operations; ``tests/test_generalist_flight.py``
 compares them at every step), so a greedy flight is the environment's, action for action.
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
 import torch
@@ -35,9 +36,9 @@ MAX_FREE_CELLS = 4096
 FAR = 32767
 
 
-def all_pairs(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Path lengths ``[F, F]`` (int16, :data:`FAR` where unreachable) between the ``F`` free cells of
-    ``free`` ``[H, W]``, and the free-cell index of every cell (``-1`` on obstacles)."""
+def free_graph(free: np.ndarray):
+    """The grid graph of the free cells of ``free`` ``[H, W]`` (SciPy CSR, one edge per pair of
+    free neighbours) and the free-cell index of every cell (``-1`` on obstacles)."""
     H, W = free.shape
     index = np.full(H * W, -1, dtype=np.int64)
     cells = np.flatnonzero(free)
@@ -49,10 +50,53 @@ def all_pairs(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pairs.append((a[both], b[both]))
     rows = np.concatenate([p[0] for p in pairs])
     cols = np.concatenate([p[1] for p in pairs])
-    graph = coo_matrix((np.ones(rows.size), (rows, cols)), shape=(cells.size, cells.size)).tocsr()
+    return coo_matrix((np.ones(rows.size), (rows, cols)), shape=(cells.size, cells.size)).tocsr(), index
+
+
+def all_pairs(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Path lengths ``[F, F]`` (int16, :data:`FAR` where unreachable) between the ``F`` free cells of
+    ``free`` ``[H, W]``, and the free-cell index of every cell (``-1`` on obstacles)."""
+    graph, index = free_graph(free)
     dist = shortest_path(graph, directed=False, unweighted=True)
     dist[~np.isfinite(dist)] = FAR
     return dist.astype(np.int16), index
+
+
+def free_mask(layout: Map) -> np.ndarray:
+    """``[H, W]``: true on ``layout``'s free cells."""
+    return np.array([[c == "." for c in row] for row in layout.grid], dtype=bool)
+
+
+@lru_cache(maxsize=2)
+def _distances(grid: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    dist, index = all_pairs(np.array([[c == "." for c in row] for row in grid], dtype=bool))
+    dist.flags.writeable = index.flags.writeable = False  # shared by every flight of the map
+    return dist, index
+
+
+def distances(layout: Map) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`all_pairs` of ``layout``'s free cells, read-only, computed once for the last two maps
+    asked for (a plan's stall and its flights, and every plan of a table's row, share it)."""
+    return _distances(tuple(layout.grid))
+
+
+DIAMETER_BLOCK = 256  # breadth-first searches per block on a map above MAX_FREE_CELLS
+
+
+def diameter(layout: Map) -> int:
+    """The longest shortest path between two free cells of ``layout`` that a path joins (0 for
+    one free cell): from the distance matrix up to :data:`MAX_FREE_CELLS` free cells, else by a
+    breadth-first search from every free cell, :data:`DIAMETER_BLOCK` at a time."""
+    if layout.free_cells <= MAX_FREE_CELLS:
+        dist = distances(layout)[0]
+        return int(dist[dist < FAR].max())
+    graph, _ = free_graph(free_mask(layout))
+    longest = 0
+    for first in range(0, graph.shape[0], DIAMETER_BLOCK):
+        block = np.arange(first, min(first + DIAMETER_BLOCK, graph.shape[0]))
+        dist = shortest_path(graph, directed=False, unweighted=True, indices=block)
+        longest = max(longest, int(dist[np.isfinite(dist)].max()))
+    return longest
 
 
 class WindowFlight:
@@ -67,8 +111,8 @@ class WindowFlight:
     def __init__(self, layout: Map, radius: int):
         H, W, r = layout.height, layout.width, radius
         self.H, self.W, self.r, self.n = H, W, r, len(layout.starts)
-        self.free = np.array([[c == "." for c in row] for row in layout.grid], dtype=bool).reshape(-1)
-        self.dist, self.index = all_pairs(self.free.reshape(H, W))
+        self.free = free_mask(layout).reshape(-1)
+        self.dist, self.index = distances(layout)
         self.starts = np.array([row * W + col for row, col in layout.starts], dtype=np.int64)
         self.free_cells = int(self.free.sum())
         self.restart()

@@ -6,8 +6,8 @@
 faster), on a larger one side by side in a :class:`~uavswarm.task.turns.TurnCoverageEnv`;
 greedy over the Q-values of the valid moves (``temperature=0``), or drawn from their softmax at
 a temperature, one per flight (the plan-time search). The fallback: a UAV that has flown
-``stall`` actions without covering a cell is flown, until it covers one, along a shortest path
-to the nearest uncovered cell (:meth:`~uavswarm.task.turns.TurnCoverageEnv.shortest_moves`);
+``stall`` actions (:func:`default_stall`) without covering a cell is flown, until it covers
+one, along a shortest path to the nearest uncovered cell (:meth:`~uavswarm.task.turns.TurnCoverageEnv.shortest_moves`);
 such actions are counted. Every rollout therefore covers the map: a fallback move shortens the
 way to an uncovered cell.
 """
@@ -42,8 +42,11 @@ class Rollout:
 
 
 def default_stall(layout: Map) -> int:
-    """Actions without a new cell after which the fallback takes a UAV over: a map crossing."""
-    return layout.height + layout.width
+    """Actions without a new cell after which the fallback takes a UAV over: a map crossing,
+    ``height + width`` or, on a map whose walls make some shortest path longer, the longest
+    shortest path (:func:`~uavswarm.algorithms.generalist.flight.diameter`), so that a UAV flying
+    a shortest path to far work is never taken for a stalled one."""
+    return max(layout.height + layout.width, flight.diameter(layout))
 
 
 def flight_budget(layout: Map, stall: int | None = None) -> tuple[int, int]:
