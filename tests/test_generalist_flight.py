@@ -93,6 +93,18 @@ def test_the_diameter_is_the_longest_shortest_path(monkeypatch):
     assert flight.diameter(SNAKE) == 30 and flight.diameter(TWO_ROOMS) == 6
 
 
+def test_a_maps_distance_matrix_is_computed_once_and_read_only():
+    """Every flight of a map shares one matrix (the stall's diameter too); nothing can write it."""
+    dist, index = flight.distances(SNAKE)
+    assert flight.WindowFlight(SNAKE, 2).dist is dist and flight.distances(SNAKE)[1] is index
+    assert not dist.flags.writeable and not index.flags.writeable
+    with pytest.raises(ValueError):
+        dist[0, 0] = 1
+    flight.forget_distances()
+    again = flight.distances(SNAKE)[0]
+    assert again is not dist and (again == dist).all()
+
+
 def test_a_uav_crossing_a_long_way_is_not_stalled(monkeypatch):
     """The stall is a map crossing: height + width, or the longest shortest path where walls make
     it longer. On the snake the teacher's second UAV follows the first along the corridor, 29

@@ -77,6 +77,21 @@ def test_bad_input_is_one_line(tmp_path):
     assert not list(tmp_path.iterdir())  # nothing written
 
 
+def test_rows_of_another_search_seed_are_refused_and_kept(tmp_path):
+    """A policy.csv resumed with another --seed would mix two searches: one line, exit 2, the file
+    as it was."""
+    from uavswarm.planners.generalist_table import POLICY_COLUMNS
+
+    rows = tmp_path / "policy.csv"
+    row = "paper-5x5-1uav,paper,5,5,21,1,policy,23,23,22,0,1,0.01,0"
+    rows.write_text(",".join(POLICY_COLUMNS) + "\n" + row + "\n")
+    before = rows.read_bytes()
+    done = run("--split", "paper", "--seed", "1", "--out-dir", str(tmp_path))
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+    assert "rows of --seed 0, not 1: give another --out-dir" in done.stderr
+    assert rows.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["policy.csv"]
+
+
 def test_the_tuned_table_reads_each_run_beside_the_zero_shot_figures(tmp_path):
     from uavswarm.planners.generalist_tuned import markdown, tuned_rows
 

@@ -134,6 +134,7 @@ def bench_train(args: argparse.Namespace) -> None:
 @benchmark("policy")
 def bench_policy(args: argparse.Namespace) -> None:
     """Plan time of ``planner=policy``'s greedy flight on generated maps up to 32x32 with 8 UAVs."""
+    from uavswarm.algorithms.generalist.flight import forget_distances
     from uavswarm.algorithms.generalist.policy import fly_policy, load_weights
     from uavswarm.planners.policy import SHIPPED_CHECKPOINT
     from uavswarm.task.generator import MapSpec, generate_map
@@ -146,9 +147,12 @@ def bench_policy(args: argparse.Namespace) -> None:
     for size, uavs in ((9, 3), (16, 4), (32, 8)):
         layout = generate_map(MapSpec(size, size, 0.15, "mixed", "corner", uavs, seed=0))
         flights: list = []
-        seconds = median_seconds(
-            lambda layout=layout, flights=flights: flights.append(fly_policy(net, layout)[0]), blocks=3
-        )
+
+        def plan(layout=layout, flights=flights) -> None:
+            forget_distances()  # every plan from nothing, as a new map's
+            flights.append(fly_policy(net, layout)[0])
+
+        seconds = median_seconds(plan, blocks=3)
         flight = flights[-1]
         print(
             f"[policy] {size}x{size} free={layout.free_cells} uavs={uavs}: {flight.total_actions} actions, "

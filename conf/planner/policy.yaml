@@ -1,5 +1,6 @@
 # The generalist policy (uavswarm/planners/policy.py): its greedy flight, invalid moves masked;
-# a UAV that flies height + width actions without covering a cell is flown by the fallback
+# a UAV that flies a map crossing without covering a cell (height + width actions, or the longest shortest
+# path between two free cells where walls make that longer) is flown by the fallback
 # (a shortest path to the nearest uncovered cell) until it covers one; plan.json's details count
 # those fallback moves. Needs no training on the map: the weights come from `make generalist`.
 name: policy

@@ -1,11 +1,12 @@
 """The generalist beside the yardsticks on the suite: ``make generalist-table``.
 
 ``python -m uavswarm.planners.generalist_table [--split test,paper] [--checkpoint FILE]
-[--search-seconds 10] [--rollouts 100000] [--baselines docs/generalist/baselines.csv]
+[--search-seconds 10] [--rollouts 100000] [--seed 0] [--baselines docs/generalist/baselines.csv]
 [--out-dir docs/generalist]`` flies ``planner=policy`` on every case of the splits twice, its
 greedy flight (``policy``) and with the search (``policy+search``: up to ``--rollouts`` sampled
-flights within ``--search-seconds``, by default as many as the time allows), into
-``policy.csv`` (resumable like the baselines: rows already there are kept), then writes
+flights within ``--search-seconds``, by default as many as the time allows, from the random
+stream ``--seed``), into ``policy.csv`` (resumable like the baselines: rows already there are
+kept; rows of another seed are refused), then writes
 ``table.md`` and ``table.csv``: per case the proven optimum or the best plan and proven bound,
 every planner's total actions and makespan (cycles), the seconds each took, the ratios to the
 optimum (or to the bound, an upper estimate of the ratio), and a summary against the
@@ -29,15 +30,18 @@ from uavswarm.task.suite import SPLITS, Case, cases
 
 POLICY_COLUMNS = (
     *("case", "split", "height", "width", "free_cells", "uavs", "planner"),
-    *("total_actions", "cycles", "sum_path_lengths", "fallback_moves", "flights", "seconds"),
+    *("total_actions", "cycles", "sum_path_lengths", "fallback_moves", "flights", "seconds", "seed"),
 )
 HEURISTICS = ("greedy", "partition", "boustrophedon")
 PLANNERS = ("optimal", *HEURISTICS, "policy", "policy+search")
 DEFAULT_OUT_DIR = Path("docs/generalist")
 
 
-def policy_row(item: Case, planner: str, checkpoint: str, search_seconds: float, rollouts: int) -> dict[str, str]:
-    """The CSV row of the policy's greedy flight (``policy``) or its search (``policy+search``)."""
+def policy_row(
+    item: Case, planner: str, checkpoint: str, search_seconds: float, rollouts: int, seed: int = 0
+) -> dict[str, str]:
+    """The CSV row of the policy's greedy flight (``policy``) or its search (``policy+search``,
+    from the random stream ``seed``)."""
     layout = item.layout()
     search = planner == "policy+search"
     plan = make_plan(
@@ -46,6 +50,7 @@ def policy_row(item: Case, planner: str, checkpoint: str, search_seconds: float,
         time_limit=search_seconds if search else 600.0,
         checkpoint=checkpoint,
         rollouts=rollouts if search else 0,
+        seed=seed,
     )
     figures = (plan.total_actions, plan.cycles, plan.sum_path_lengths)
     return {
@@ -60,21 +65,27 @@ def policy_row(item: Case, planner: str, checkpoint: str, search_seconds: float,
         "fallback_moves": str(plan.details["fallback_moves"]),
         "flights": str(plan.details["flights"]),
         "seconds": f"{plan.seconds:.3f}",
+        "seed": str(seed),
     }
 
 
-def run_policy(items: list[Case], out: Path, checkpoint: str, search_seconds: float, rollouts: int) -> list[dict]:
+def run_policy(
+    items: list[Case], out: Path, checkpoint: str, search_seconds: float, rollouts: int, seed: int = 0
+) -> list[dict]:
     """Fly the missing (case, policy planner) rows of ``items`` into ``out``; all rows, typed."""
     if not search_seconds > 0:
         raise UavswarmError(f"--search-seconds must be positive, got {search_seconds:g}")
     out.parent.mkdir(parents=True, exist_ok=True)
     rows = read_rows(out, POLICY_COLUMNS, "policy results") if out.exists() else []
+    other = sorted({r["seed"] for r in rows} - {str(seed)})
+    if other:
+        raise UavswarmError(f"{out}: rows of --seed {', '.join(other)}, not {seed}: give another --out-dir")
     done = {(r["case"], r["planner"]) for r in rows}
     for item in items:
         for planner in ("policy", "policy+search"):
             if (item.name, planner) in done:
                 continue
-            row = policy_row(item, planner, checkpoint, search_seconds, rollouts)
+            row = policy_row(item, planner, checkpoint, search_seconds, rollouts, seed)
             rows.append(row)
             write_rows(out, rows, POLICY_COLUMNS)
             print(
@@ -160,14 +171,14 @@ def summary_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
-def markdown(rows: list[dict], checkpoint: str, search_seconds: float, rollouts: int) -> str:
+def markdown(rows: list[dict], checkpoint: str, search_seconds: float, rollouts: int, seed: int = 0) -> str:
     """The table as markdown, with its summary."""
     head = (
         "| case | size | UAVs | free | optimum (or bound) | optimal 60 s | greedy | partition | boustrophedon "
         "| policy | policy + search | policy fallback | seconds: optimal / policy / search |"
     )
     lines = [
-        f"Policy: `{checkpoint}`; search: up to {rollouts:,} sampled flights in {search_seconds:g} s. "
+        f"Policy: `{checkpoint}`; search: up to {rollouts:,} sampled flights in {search_seconds:g} s, seed {seed}. "
         "Each cell: total actions / makespan (cycles), and the ratio of total actions to the optimum "
         "(or to the proven bound, marked ≥ and ↑, when the optimum is not proven).",
         "",
@@ -201,6 +212,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--checkpoint", default=str(SHIPPED_CHECKPOINT))
     parser.add_argument("--search-seconds", type=float, default=10.0)
     parser.add_argument("--rollouts", type=int, default=100_000)
+    parser.add_argument("--seed", type=int, default=0, help="the search's random stream")
     parser.add_argument("--baselines", type=Path, default=DEFAULT_BASELINES)
     parser.add_argument("--out-dir", type=Path, default=DEFAULT_OUT_DIR)
     one_line_parser_errors(parser)
@@ -216,13 +228,15 @@ def main(argv: list[str] | None = None) -> None:
 
         torch.set_num_threads(1)
         network(args.checkpoint)  # loaded once, outside the timed plans
-        policy = run_policy(items, args.out_dir / "policy.csv", args.checkpoint, args.search_seconds, args.rollouts)
+        policy = run_policy(
+            items, args.out_dir / "policy.csv", args.checkpoint, args.search_seconds, args.rollouts, args.seed
+        )
         rows = case_rows(items, baselines, policy)
     except UavswarmError as error:
         exit_on_user_error(error)
     write_rows(args.out_dir / "table.csv", rows, tuple(rows[0]))
     shown = os.path.relpath(args.checkpoint) if Path(args.checkpoint).is_absolute() else args.checkpoint
-    (args.out_dir / "table.md").write_text(markdown(rows, shown, args.search_seconds, args.rollouts))
+    (args.out_dir / "table.md").write_text(markdown(rows, shown, args.search_seconds, args.rollouts, args.seed))
     print("\n".join(summary_lines(rows)))
     print(f"table: {args.out_dir / 'table.md'}")
 

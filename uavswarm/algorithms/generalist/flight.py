@@ -80,6 +80,11 @@ def distances(layout: Map) -> tuple[np.ndarray, np.ndarray]:
     return _distances(tuple(layout.grid))
 
 
+def forget_distances() -> None:
+    """Drop the kept matrices, so that the next flight of a map computes its own (benchmarks)."""
+    _distances.cache_clear()
+
+
 DIAMETER_BLOCK = 256  # breadth-first searches per block on a map above MAX_FREE_CELLS
 
 
