@@ -80,17 +80,20 @@ SNAKE = make_map(
 
 
 def test_the_diameter_is_the_longest_shortest_path(monkeypatch):
-    """From the distance matrix and, as above MAX_FREE_CELLS, block by block (blocks of 4 here),
-    equal to the longest of the breadth-first path lengths; cells no path joins do not count."""
-    for layout in (SNAKE, TWO_ROOMS, load_map("9x9", 3)):
+    """From the distance matrix, the longest of the breadth-first path lengths (cells no path joins
+    do not count); on a map too large for the matrix, an upper bound at most twice it, exact on
+    a corridor."""
+    walled = generate_map(MapSpec(16, 24, 0.24, "walls", "corner", 6, seed=5))
+    for layout in (SNAKE, TWO_ROOMS, load_map("9x9", 3), walled):
         dist, _ = flight.all_pairs(flight.free_mask(layout))
         longest = int(dist[dist < flight.FAR].max())
         assert flight.diameter(layout) == longest
-        monkeypatch.setattr(flight, "MAX_FREE_CELLS", 0)
-        monkeypatch.setattr(flight, "DIAMETER_BLOCK", 4)
-        assert flight.diameter(layout) == longest
+        monkeypatch.setattr(flight, "EXACT_DIAMETER_CELLS", 0)
+        assert longest <= flight.diameter(layout) <= 2 * longest
         monkeypatch.undo()
     assert flight.diameter(SNAKE) == 30 and flight.diameter(TWO_ROOMS) == 6
+    monkeypatch.setattr(flight, "EXACT_DIAMETER_CELLS", 0)
+    assert flight.diameter(SNAKE) == 30
 
 
 def test_a_maps_distance_matrix_is_computed_once_and_read_only():

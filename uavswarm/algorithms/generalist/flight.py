@@ -85,22 +85,39 @@ def forget_distances() -> None:
     _distances.cache_clear()
 
 
-DIAMETER_BLOCK = 256  # breadth-first searches per block on a map above MAX_FREE_CELLS
+EXACT_DIAMETER_CELLS = MAX_FREE_CELLS  # above this many free cells, diameter() is a bound
+DIAMETER_CENTRES = 16  # ... the best of this many cells halfway along a long path
 
 
 def diameter(layout: Map) -> int:
     """The longest shortest path between two free cells of ``layout`` that a path joins (0 for
-    one free cell): from the distance matrix up to :data:`MAX_FREE_CELLS` free cells, else by a
-    breadth-first search from every free cell, :data:`DIAMETER_BLOCK` at a time."""
-    if layout.free_cells <= MAX_FREE_CELLS:
+    one free cell), from the distance matrix, on a map of up to :data:`EXACT_DIAMETER_CELLS` free
+    cells. On a larger one (the matrix would hold ``free_cells**2`` entries) an upper bound, from
+    breadth-first searches in each part of the map that holds a start: every cell's farthest
+    cell is at least half the longest path away (the triangle inequality), so twice that distance
+    bounds it; from the best of :data:`DIAMETER_CENTRES` cells halfway along a long path (from
+    the cell farthest from the start to the cell farthest from that one) the bound is close."""
+    if layout.free_cells <= EXACT_DIAMETER_CELLS:
         dist = distances(layout)[0]
         return int(dist[dist < FAR].max())
-    graph, _ = free_graph(free_mask(layout))
+    graph, index = free_graph(free_mask(layout))
+
+    def reach(cell: int) -> np.ndarray:
+        return shortest_path(graph, directed=False, unweighted=True, indices=cell)
+
     longest = 0
-    for first in range(0, graph.shape[0], DIAMETER_BLOCK):
-        block = np.arange(first, min(first + DIAMETER_BLOCK, graph.shape[0]))
-        dist = shortest_path(graph, directed=False, unweighted=True, indices=block)
-        longest = max(longest, int(dist[np.isfinite(dist)].max()))
+    for start in {int(index[row * layout.width + col]) for row, col in layout.starts}:
+        to_start = reach(start)
+        far = int(np.argmax(np.where(np.isfinite(to_start), to_start, -1)))
+        from_far = reach(far)
+        span = np.where(np.isfinite(from_far), from_far, -1)
+        length = int(span.max())
+        # halfway between far and the cell farthest from it, on a shortest path; on a grid many cells
+        # are (in an open square, a whole diagonal, its ends in corners): the best of a few
+        halfway = from_far + reach(int(np.argmax(span))) == length
+        layer = np.flatnonzero(halfway & (np.abs(from_far - length / 2) <= 0.5))
+        tried = layer[np.unique(np.linspace(0, layer.size - 1, DIAMETER_CENTRES).astype(int))]
+        longest = max(longest, 2 * min(int(reach(int(c))[np.isfinite(from_far)].max()) for c in tried))
     return longest
 
 
