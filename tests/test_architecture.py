@@ -5,7 +5,8 @@ nothing of uavswarm but ``errors``; ``validation`` (config checks) adds those an
 ``task`` imports the bottom; ``rl`` imports ``task`` and the bottom; an algorithm
 ``algorithms.<name>`` imports ``rl``, ``task``, the bottom, ``validation``, its own package and the
 shared ``algorithms`` modules, never another algorithm; ``planners`` imports ``task``, ``errors``,
-``results`` and the generalist's ``policy`` module (``planner=policy`` flies it); ``analysis``
+``results``, the generalist's ``policy`` module (``planner=policy`` flies it) and its ``paths``
+(the kept matrix of path lengths, dropped before a timed plan); ``analysis``
 imports ``errors``, ``results``, ``task.maps``, ``task.plots``, ``planners.plan_file`` and
 ``planners.core``, and never torch. The entry points (``train``, ``plan``, ``report``,
 ``compare``, ``bench``, ``cli``, ``config``, ``generalist``) import anything. Every
@@ -97,11 +98,15 @@ ROOMS = (
     AlgorithmsRoom(
         "algorithms", ("uavswarm.algorithms",), (*FOUNDATION, "uavswarm.validation", "uavswarm.task", "uavswarm.rl")
     ),
-    # the policy planner flies the generalist's network (its one module meant for flying it)
+    # the policy planner flies the generalist's network (its one module meant for flying it); the
+    # table drops the kept path lengths (paths) so that every timed plan starts from nothing
     Room(
         "planners",
         ("uavswarm.planners",),
-        ("uavswarm.errors", "uavswarm.results", "uavswarm.task", "uavswarm.algorithms.generalist.policy"),
+        (
+            *("uavswarm.errors", "uavswarm.results", "uavswarm.task"),
+            *("uavswarm.algorithms.generalist.policy", "uavswarm.algorithms.generalist.paths"),
+        ),
     ),
     Room(
         "analysis",

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 import torch
 
-from uavswarm.algorithms.generalist import endgame, flight, policy
+from uavswarm.algorithms.generalist import endgame, flight, paths, policy
 from uavswarm.algorithms.generalist.net import LocalQNets, WindowQNet
 from uavswarm.algorithms.generalist.policy import branches, flight_budget, fly_policy
 from uavswarm.planners.generalist_teacher import TeacherFlight, fly_teacher
 from uavswarm.task.generator import MapSpec, generate_map
-from uavswarm.task.maps import MOVES, load_map, make_map
+from uavswarm.task.maps import MOVES, Map, load_map, make_map
 from uavswarm.task.replay import replay
 from uavswarm.task.turns import TurnCoverageEnv
 
@@ -65,10 +65,10 @@ def test_every_observation_equals_the_environments(layout):
 
 
 def test_all_pairs_equals_bfs_and_marks_what_no_path_joins():
-    dist, index = flight.all_pairs(np.array([[c == "." for c in row] for row in TWO_ROOMS.grid]))
+    dist, index = paths.all_pairs(np.array([[c == "." for c in row] for row in TWO_ROOMS.grid]))
     W = TWO_ROOMS.width
     assert dist[index[0], index[3 * W + 3]] == 6  # round the obstacle at (2, 2)
-    assert dist[index[0], index[8]] == flight.FAR  # the other room
+    assert dist[index[0], index[8]] == paths.FAR  # the other room
     assert dist[index[3 * W + 8], index[5]] == 6 and (np.diag(dist) == 0).all()
     assert (dist == dist.T).all()
 
@@ -85,26 +85,30 @@ def test_the_diameter_is_the_longest_shortest_path(monkeypatch):
     a corridor."""
     walled = generate_map(MapSpec(16, 24, 0.24, "walls", "corner", 6, seed=5))
     for layout in (SNAKE, TWO_ROOMS, load_map("9x9", 3), walled):
-        dist, _ = flight.all_pairs(flight.free_mask(layout))
-        longest = int(dist[dist < flight.FAR].max())
-        assert flight.diameter(layout) == longest
-        monkeypatch.setattr(flight, "EXACT_DIAMETER_CELLS", 0)
-        assert longest <= flight.diameter(layout) <= 2 * longest
+        dist, _ = paths.all_pairs(paths.free_mask(layout))
+        longest = int(dist[dist < paths.FAR].max())
+        assert paths.diameter(layout) == longest
+        monkeypatch.setattr(paths, "EXACT_DIAMETER_CELLS", 0)
+        assert longest <= paths.diameter(layout) <= 2 * longest
         monkeypatch.undo()
-    assert flight.diameter(SNAKE) == 30 and flight.diameter(TWO_ROOMS) == 6
-    monkeypatch.setattr(flight, "EXACT_DIAMETER_CELLS", 0)
-    assert flight.diameter(SNAKE) == 30
+    assert paths.diameter(SNAKE) == 30 and paths.diameter(TWO_ROOMS) == 6
+    monkeypatch.setattr(paths, "EXACT_DIAMETER_CELLS", 0)
+    assert paths.diameter(SNAKE) == 30
+    # one bound per part of the map, from its first start: other starts in it add nothing
+    spread = generate_map(MapSpec(16, 16, 0.2, "mixed", "spread", 5, seed=2))
+    first = Map(spread.name, spread.grid, spread.starts[:1])
+    assert paths.diameter(spread) == paths.diameter(first)
 
 
 def test_a_maps_distance_matrix_is_computed_once_and_read_only():
     """Every flight of a map shares one matrix (the stall's diameter too); nothing can write it."""
-    dist, index = flight.distances(SNAKE)
-    assert flight.WindowFlight(SNAKE, 2).dist is dist and flight.distances(SNAKE)[1] is index
+    dist, index = paths.distances(SNAKE)
+    assert flight.WindowFlight(SNAKE, 2).dist is dist and paths.distances(SNAKE)[1] is index
     assert not dist.flags.writeable and not index.flags.writeable
     with pytest.raises(ValueError):
         dist[0, 0] = 1
-    flight.forget_distances()
-    again = flight.distances(SNAKE)[0]
+    paths.forget_distances()
+    again = paths.distances(SNAKE)[0]
     assert again is not dist and (again == dist).all()
 
 

@@ -80,7 +80,7 @@ def test_bad_input_is_one_line(tmp_path):
 def test_rows_of_another_search_seed_are_refused_and_kept(tmp_path):
     """A policy.csv resumed with another --seed would mix two searches: one line, exit 2, the file
     as it was."""
-    from uavswarm.planners.generalist_table import POLICY_COLUMNS
+    from uavswarm.planners.generalist_table import POLICY_COLUMNS, read_policy_rows
 
     rows = tmp_path / "policy.csv"
     row = "paper-5x5-1uav,paper,5,5,21,1,policy,23,23,22,0,1,0.01,0"
@@ -90,6 +90,9 @@ def test_rows_of_another_search_seed_are_refused_and_kept(tmp_path):
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
     assert "rows of --seed 0, not 1: give another --out-dir" in done.stderr
     assert rows.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["policy.csv"]
+    # a table written before --seed existed: its rows are seed 0's
+    rows.write_text(",".join(POLICY_COLUMNS[:-1]) + "\n" + row.rsplit(",", 1)[0] + "\n")
+    assert read_policy_rows(rows) == [dict(zip(POLICY_COLUMNS, row.split(","), strict=True))]
 
 
 def test_the_tuned_table_reads_each_run_beside_the_zero_shot_figures(tmp_path):

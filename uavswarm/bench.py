@@ -134,7 +134,7 @@ def bench_train(args: argparse.Namespace) -> None:
 @benchmark("policy")
 def bench_policy(args: argparse.Namespace) -> None:
     """Plan time of ``planner=policy``'s greedy flight on generated maps up to 32x32 with 8 UAVs."""
-    from uavswarm.algorithms.generalist.flight import forget_distances
+    from uavswarm.algorithms.generalist.paths import forget_distances
     from uavswarm.algorithms.generalist.policy import fly_policy, load_weights
     from uavswarm.planners.policy import SHIPPED_CHECKPOINT
     from uavswarm.task.generator import MapSpec, generate_map
@@ -166,12 +166,14 @@ def bench_search(net: torch.nn.Module, flights: int = 64) -> None:
     """Flights per second of ``planner=policy``'s search (no time limit), eight side by side as
     planned and, for comparison, one at a time."""
     from uavswarm.algorithms.generalist import policy
+    from uavswarm.algorithms.generalist.paths import forget_distances
     from uavswarm.task.generator import MapSpec, generate_map
 
     for size, uavs in ((9, 3), (16, 4), (32, 8)):
         layout = generate_map(MapSpec(size, size, 0.15, "mixed", "corner", uavs, seed=0))
         figures = []
         for together in (policy.SEARCH_TOGETHER, 1):
+            forget_distances()
             generator = torch.Generator().manual_seed(0)
             started = time.perf_counter()
             _, best, flown = policy.search_alone(

@@ -1,8 +1,9 @@
 # The generalist policy (uavswarm/planners/policy.py): its greedy flight, invalid moves masked;
-# a UAV that flies a map crossing without covering a cell (height + width actions, or the longest shortest
-# path between two free cells where walls make that longer) is flown by the fallback
-# (a shortest path to the nearest uncovered cell) until it covers one; plan.json's details count
-# those fallback moves. Needs no training on the map: the weights come from `make generalist`.
+# a UAV that flies a map crossing without covering a cell (height + width actions, or the longest
+# shortest path between two free cells where walls make that longer; above 4,096 free cells a bound
+# on it) is flown by the fallback (a shortest path to the nearest uncovered cell) until it covers
+# one; plan.json's details count those fallback moves. Needs no training on the map: the weights
+# come from `make generalist`.
 name: policy
 checkpoint: ""  # a generalist.pt; "" = the shipped weights, uavswarm/data/generalist.pt
 rollouts: 0     # the search: this many more flights drawn from the softmax of the Q-values (temperatures 0.05-1.5), best kept; stops at time_limit

@@ -21,6 +21,7 @@ import os
 from pathlib import Path
 from statistics import mean
 
+from uavswarm.algorithms.generalist.paths import forget_distances
 from uavswarm.errors import UavswarmError, exit_on_user_error, one_line_parser_errors
 from uavswarm.planners.baselines import DEFAULT_OUT as DEFAULT_BASELINES
 from uavswarm.planners.baselines import read_baselines, read_rows, write_rows
@@ -44,6 +45,7 @@ def policy_row(
     from the random stream ``seed``)."""
     layout = item.layout()
     search = planner == "policy+search"
+    forget_distances()  # every plan from nothing, as a new map's
     plan = make_plan(
         layout,
         "policy",
@@ -69,6 +71,16 @@ def policy_row(
     }
 
 
+def read_policy_rows(path: Path) -> list[dict[str, str]]:
+    """The rows of a ``policy.csv``; one written before ``--seed`` existed (no ``seed`` column) is
+    read as seed 0, the only seed of those tables."""
+    with path.open(newline="") as file:
+        header = tuple(file.readline().strip().split(","))
+    if header == POLICY_COLUMNS[:-1]:
+        return [{**row, "seed": "0"} for row in read_rows(path, POLICY_COLUMNS[:-1], "policy results")]
+    return read_rows(path, POLICY_COLUMNS, "policy results")
+
+
 def run_policy(
     items: list[Case], out: Path, checkpoint: str, search_seconds: float, rollouts: int, seed: int = 0
 ) -> list[dict]:
@@ -76,7 +88,7 @@ def run_policy(
     if not search_seconds > 0:
         raise UavswarmError(f"--search-seconds must be positive, got {search_seconds:g}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    rows = read_rows(out, POLICY_COLUMNS, "policy results") if out.exists() else []
+    rows = read_policy_rows(out) if out.exists() else []
     other = sorted({r["seed"] for r in rows} - {str(seed)})
     if other:
         raise UavswarmError(f"{out}: rows of --seed {', '.join(other)}, not {seed}: give another --out-dir")

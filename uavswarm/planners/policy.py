@@ -64,6 +64,7 @@ def policy(
     from uavswarm.algorithms.generalist.policy import (
         OPENING_STATES,
         SEARCH_TEMPERATURES,
+        default_stall,
         flies_alone,
         fly_policy,
         search_alone,
@@ -85,13 +86,14 @@ def policy(
             opening=OPENING_STATES if opening is None else opening,
         )
     else:
-        greedy = best = fly_policy(net, layout)[0]
+        stall = default_stall(layout)  # on such a map a bound from searches: once, not per batch
+        greedy = best = fly_policy(net, layout, stall=stall)[0]
         flown, attempted = 1, 0
         while attempted < rollouts and not deadline.passed():
             batch = min(search_batch(layout.free_cells), rollouts - attempted)
             attempted += batch
             ladder = torch.tensor([SEARCH_TEMPERATURES[i % len(SEARCH_TEMPERATURES)] for i in range(batch)])
-            flights = fly_policy(net, layout, batch, ladder, generator, deadline=deadline.passed)
+            flights = fly_policy(net, layout, batch, ladder, generator, stall=stall, deadline=deadline.passed)
             for flight in flights:
                 if flight.total_actions < best.total_actions:
                     best = flight

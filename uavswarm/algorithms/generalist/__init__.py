@@ -7,8 +7,9 @@ A deep Q-network over an egocentric window of distance-field planes
 Modules: ``config`` (the settings), ``net`` (the network), ``maps`` (the training maps),
 ``trainer`` (the DQN loop), ``tuning`` (fine-tuning on one map by search and imitation),
 ``expert`` (expert iteration over random maps, ``method=expert``), ``policy`` (loading a
-checkpoint, flying it and searching with it) and ``flight`` (flights without the environment,
-for speed).
+checkpoint, flying it and searching with it), ``flight`` (flights without the environment,
+for speed), ``paths`` (a map's path lengths and longest path) and ``endgame`` (the search's
+exact finish).
 
 It is not a learner of the per-case experiment loop (:mod:`uavswarm.rl.experiment`): it trains
 across maps rather than on one case, so it has no ``KIND`` and the registry passes it by.

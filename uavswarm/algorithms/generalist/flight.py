@@ -4,9 +4,9 @@
 breadth-first search each) and seven whole-map planes at every action, for a batch of replicas,
 through a TensorDict step. A single flight needs none of that: the network reads only the
 ``(2r+1) x (2r+1)`` window around the acting UAV and five scalars. :class:`WindowFlight`
-computes the all-pairs path lengths of the map's free cells once per map (SciPy's compiled BFS
-from every cell; :func:`distances` keeps the last two), then per action takes the distance fields on the
-window's cells alone as minima over rows of that matrix, in NumPy. Its observations are the
+takes the all-pairs path lengths of the map's free cells, computed once per map
+(:func:`~uavswarm.algorithms.generalist.paths.distances`), then per action the distance fields on
+the window's cells alone as minima over rows of that matrix, in NumPy. Its observations are the
 environment's, value for value (float32, same operations; ``tests/test_generalist_flight.py``
 compares them at every step), so a greedy flight is the environment's, action for action.
 
@@ -18,107 +18,15 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable
-from functools import lru_cache
 
 import numpy as np
 import torch
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import shortest_path
 
+from uavswarm.algorithms.generalist.paths import FAR, distances, free_mask
 from uavswarm.task.maps import MOVES, Map
 from uavswarm.task.turns import N_MOVES, N_PLANES, SPREAD
 
-MAX_FREE_CELLS = 4096
-# "no path" in the int16 distance matrix. The environment's UNREACHABLE (1e6) only ever enters
-# its observation through differences clipped to the window's radius, and through scalars that
-# test for it, and a path on a map of at most MAX_FREE_CELLS cells is shorter than FAR - radius,
-# so FAR gives the same observation.
-FAR = 32767
-
-
-def free_graph(free: np.ndarray):
-    """The grid graph of the free cells of ``free`` ``[H, W]`` (SciPy CSR, one edge per pair of
-    free neighbours) and the free-cell index of every cell (``-1`` on obstacles)."""
-    H, W = free.shape
-    index = np.full(H * W, -1, dtype=np.int64)
-    cells = np.flatnonzero(free)
-    index[cells] = np.arange(cells.size)
-    grid = index.reshape(H, W)
-    pairs = []
-    for a, b in ((grid[:-1, :], grid[1:, :]), (grid[:, :-1], grid[:, 1:])):
-        both = (a >= 0) & (b >= 0)
-        pairs.append((a[both], b[both]))
-    rows = np.concatenate([p[0] for p in pairs])
-    cols = np.concatenate([p[1] for p in pairs])
-    return coo_matrix((np.ones(rows.size), (rows, cols)), shape=(cells.size, cells.size)).tocsr(), index
-
-
-def all_pairs(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Path lengths ``[F, F]`` (int16, :data:`FAR` where unreachable) between the ``F`` free cells of
-    ``free`` ``[H, W]``, and the free-cell index of every cell (``-1`` on obstacles)."""
-    graph, index = free_graph(free)
-    dist = shortest_path(graph, directed=False, unweighted=True)
-    dist[~np.isfinite(dist)] = FAR
-    return dist.astype(np.int16), index
-
-
-def free_mask(layout: Map) -> np.ndarray:
-    """``[H, W]``: true on ``layout``'s free cells."""
-    return np.array([[c == "." for c in row] for row in layout.grid], dtype=bool)
-
-
-@lru_cache(maxsize=2)
-def _distances(grid: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    dist, index = all_pairs(np.array([[c == "." for c in row] for row in grid], dtype=bool))
-    dist.flags.writeable = index.flags.writeable = False  # shared by every flight of the map
-    return dist, index
-
-
-def distances(layout: Map) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`all_pairs` of ``layout``'s free cells, read-only, computed once for the last two maps
-    asked for (a plan's stall and its flights, and every plan of a table's row, share it)."""
-    return _distances(tuple(layout.grid))
-
-
-def forget_distances() -> None:
-    """Drop the kept matrices, so that the next flight of a map computes its own (benchmarks)."""
-    _distances.cache_clear()
-
-
-EXACT_DIAMETER_CELLS = MAX_FREE_CELLS  # above this many free cells, diameter() is a bound
-DIAMETER_CENTRES = 16  # ... the best of this many cells halfway along a long path
-
-
-def diameter(layout: Map) -> int:
-    """The longest shortest path between two free cells of ``layout`` that a path joins (0 for
-    one free cell), from the distance matrix, on a map of up to :data:`EXACT_DIAMETER_CELLS` free
-    cells. On a larger one (the matrix would hold ``free_cells**2`` entries) an upper bound, from
-    breadth-first searches in each part of the map that holds a start: every cell's farthest
-    cell is at least half the longest path away (the triangle inequality), so twice that distance
-    bounds it; from the best of :data:`DIAMETER_CENTRES` cells halfway along a long path (from
-    the cell farthest from the start to the cell farthest from that one) the bound is close."""
-    if layout.free_cells <= EXACT_DIAMETER_CELLS:
-        dist = distances(layout)[0]
-        return int(dist[dist < FAR].max())
-    graph, index = free_graph(free_mask(layout))
-
-    def reach(cell: int) -> np.ndarray:
-        return shortest_path(graph, directed=False, unweighted=True, indices=cell)
-
-    longest = 0
-    for start in {int(index[row * layout.width + col]) for row, col in layout.starts}:
-        to_start = reach(start)
-        far = int(np.argmax(np.where(np.isfinite(to_start), to_start, -1)))
-        from_far = reach(far)
-        span = np.where(np.isfinite(from_far), from_far, -1)
-        length = int(span.max())
-        # halfway between far and the cell farthest from it, on a shortest path; on a grid many cells
-        # are (in an open square, a whole diagonal, its ends in corners): the best of a few
-        halfway = from_far + reach(int(np.argmax(span))) == length
-        layer = np.flatnonzero(halfway & (np.abs(from_far - length / 2) <= 0.5))
-        tried = layer[np.unique(np.linspace(0, layer.size - 1, DIAMETER_CENTRES).astype(int))]
-        longest = max(longest, 2 * min(int(reach(int(c))[np.isfinite(from_far)].max()) for c in tried))
-    return longest
+MAX_FREE_CELLS = 4096  # larger maps fly in the environment: their matrix would pass 32 MiB
 
 
 class WindowFlight:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import torch
 
-from uavswarm.algorithms.generalist import flight
+from uavswarm.algorithms.generalist import flight, paths
 from uavswarm.algorithms.generalist.endgame import Endgame
 from uavswarm.errors import UavswarmError
 from uavswarm.task.maps import Map
@@ -44,9 +44,10 @@ class Rollout:
 def default_stall(layout: Map) -> int:
     """Actions without a new cell after which the fallback takes a UAV over: a map crossing,
     ``height + width`` or, on a map whose walls make some shortest path longer, the longest
-    shortest path (:func:`~uavswarm.algorithms.generalist.flight.diameter`), so that a UAV flying
-    a shortest path to far work is never taken for a stalled one."""
-    return max(layout.height + layout.width, flight.diameter(layout))
+    shortest path (:func:`~uavswarm.algorithms.generalist.paths.diameter`; an upper bound on it
+    above 4,096 free cells), so that a UAV flying a shortest path to far work is never taken for
+    a stalled one."""
+    return max(layout.height + layout.width, paths.diameter(layout))
 
 
 def flight_budget(layout: Map, stall: int | None = None) -> tuple[int, int]:
