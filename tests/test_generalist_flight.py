@@ -85,7 +85,7 @@ def test_the_diameter_is_the_longest_shortest_path(monkeypatch):
     a corridor."""
     walled = generate_map(MapSpec(16, 24, 0.24, "walls", "corner", 6, seed=5))
     for layout in (SNAKE, TWO_ROOMS, load_map("9x9", 3), walled):
-        dist, _ = paths.all_pairs(paths.free_mask(layout))
+        dist, _ = paths.all_pairs(paths.free_mask(layout.grid))
         longest = int(dist[dist < paths.FAR].max())
         assert paths.diameter(layout) == longest
         monkeypatch.setattr(paths, "EXACT_DIAMETER_CELLS", 0)

@@ -22,7 +22,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from uavswarm.algorithms.generalist.paths import FAR, distances, free_mask
+from uavswarm.algorithms.generalist.paths import FAR, distances
 from uavswarm.task.maps import MOVES, Map
 from uavswarm.task.turns import N_MOVES, N_PLANES, SPREAD
 
@@ -41,8 +41,8 @@ class WindowFlight:
     def __init__(self, layout: Map, radius: int):
         H, W, r = layout.height, layout.width, radius
         self.H, self.W, self.r, self.n = H, W, r, len(layout.starts)
-        self.free = free_mask(layout).reshape(-1)
         self.dist, self.index = distances(layout)
+        self.free = self.index >= 0  # [H * W]
         self.starts = np.array([row * W + col for row, col in layout.starts], dtype=np.int64)
         self.free_cells = int(self.free.sum())
         self.restart()

@@ -8,6 +8,7 @@ bound from a few searches).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
@@ -51,18 +52,14 @@ def all_pairs(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return dist.astype(np.int16), index
 
 
-def free_mask(layout: Map) -> np.ndarray:
-    """``[H, W]``: true on ``layout``'s free cells."""
-    return _free(layout.grid)
-
-
-def _free(grid) -> np.ndarray:
+def free_mask(grid: Sequence[str]) -> np.ndarray:
+    """``[H, W]``: true on the free cells of a map's rows ``grid``."""
     return np.array([[c == "." for c in row] for row in grid], dtype=bool)
 
 
 @lru_cache(maxsize=2)
 def _distances(grid: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    dist, index = all_pairs(_free(grid))
+    dist, index = all_pairs(free_mask(grid))
     dist.flags.writeable = index.flags.writeable = False  # shared by every flight of the map
     return dist, index
 
@@ -89,7 +86,7 @@ def diameter(layout: Map) -> int:
     if layout.free_cells <= EXACT_DIAMETER_CELLS:
         dist = distances(layout)[0]
         return int(dist[dist < FAR].max())
-    graph, index = free_graph(free_mask(layout))
+    graph, index = free_graph(free_mask(layout.grid))
 
     def reach(cell: int) -> np.ndarray:
         return shortest_path(graph, directed=False, unweighted=True, indices=cell)
