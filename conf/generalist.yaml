@@ -45,6 +45,8 @@ tune_rounds: 12         # search fine-tuning: rounds at most ...
 tune_patience: 0        # ... or stop after this many in a row without a shorter flight (0: never stop early)
 tune_flights: 2000      # flights of each round's search (no time limit: the same on every run)
 tune_updates: 100       # Adam steps (lr) of the large-margin loss (margin) on the best flight's states per round
+tune_polish: 1000       # search fine-tuning: a round's new best flight is polished by planner=improve's route local search
+                        # with this many kicks (planner=policy's polish; no time limit; 0: none), then imitated
 device: cpu             # cpu or cuda
 threads: 1              # torch CPU threads
 progress: true          # a progress bar on stderr

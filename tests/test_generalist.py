@@ -188,7 +188,8 @@ def base_values(**changes) -> dict:
      ("init", "/no/such.pt", "no such file"), ("envs", 0, "envs"), ("tune_method", "anneal", "tune_method"),
      ("tune_flights", 0, "tune_flights"), ("tune_mode", "shared", "tune_mode"),
      ("tune_mode", "local", "tune_map=CASE"), ("method", "expert", "set init=FILE"), ("method", "ppo", "method"),
-     ("expert_search", "beam", "expert_search"), ("expert_eval_every", 0, "expert_eval_every")],
+     ("expert_search", "beam", "expert_search"), ("expert_eval_every", 0, "expert_eval_every"),
+     ("tune_polish", -1, "tune_polish")],
 )  # fmt: skip
 def test_bad_config_is_one_error(key, value, words):
     with pytest.raises(UavswarmError, match=words):
@@ -299,6 +300,32 @@ def test_policy_planner_plan_replays_and_search_is_seeded(checkpoint):
         )[1]
         assert planned.total_actions == best.total_actions
         assert planned.actions == [best.actions[i::2] for i in range(2)]
+
+
+def test_polish_is_the_route_local_search_from_the_searchs_best_flight(checkpoint):
+    from uavswarm.planners.flight import fly
+    from uavswarm.planners.grid import Deadline, Grid
+    from uavswarm.planners.improve import polish
+    from uavswarm.planners.policy import walks_of
+
+    layout = load_map("8x8", 2)
+    searched = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3)
+    plan = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3, polish=30)
+    again = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3, polish=30)
+    assert plan.actions == again.actions and plan.covered
+    assert plan.details["search_total_actions"] == searched.total_actions  # the same search came first
+    assert plan.details["polish"]["kicks"] == 30
+    # the plan is improve.polish of the search's best flight, computed here on its own
+    grid = Grid(layout)
+    best = search_alone(
+        load_weights(checkpoint)[0], layout, 10, SEARCH_TEMPERATURES, torch.Generator().manual_seed(3), lambda: False
+    )[1]
+    walks, details = polish(grid, walks_of(grid, best.actions), Deadline(60), "total_actions", 30, 3)
+    assert details == plan.details["polish"] and plan.actions == fly(grid, walks).actions
+    assert plan.total_actions <= searched.total_actions
+    assert plan.details["polish"]["improved"] and plan.total_actions < searched.total_actions
+    flown = replay(layout, plan.actions)
+    assert flown.covered and flown.total_actions == plan.total_actions
 
 
 def test_bad_checkpoints_are_one_error(tmp_path, checkpoint):
@@ -457,18 +484,23 @@ def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_pat
     its first round and resumed, give the same rounds and weights (the shared network, and a
     network per UAV)."""
     from uavswarm.algorithms.generalist.tuning import SearchTuning, flight_states
+    from uavswarm.planners.policy import polish_flight
     from uavswarm.rl.stopping import RunInterruptedError
 
     values = base_values(init=str(checkpoint), tune_map="paper-6x6-2uav", tune_mode=mode, tune_rounds=3,
-                         tune_patience=0, tune_flights=6, tune_updates=40)  # fmt: skip
+                         tune_patience=0, tune_flights=6, tune_updates=40, tune_polish=20)  # fmt: skip
     cfg = config_from_dict(values)
-    run = SearchTuning(cfg, tmp_path / "a")
+    run = SearchTuning(cfg, tmp_path / "a", polish=polish_flight)
     assert isinstance(run.net, LocalQNets) == (mode == "local")
     summary = run.run()
     assert summary["steps"] == 3 and len(summary["history"]) == 3
     bests = [e["best_total_actions"] for e in summary["history"]]
     assert bests == sorted(bests, reverse=True) and bests[-1] == summary["best_total_actions"]
-    assert bests[-1] == min(e["search_best_total_actions"] for e in summary["history"])
+    assert bests[-1] == min(e["polished_total_actions"] for e in summary["history"])
+    # the first round's flight is polished (the random network's search leaves much to shorten)
+    first = summary["history"][0]
+    assert first["polished_total_actions"] < first["search_best_total_actions"]
+    assert all(e["polished_total_actions"] <= e["search_best_total_actions"] for e in summary["history"])
     layout = case("paper-6x6-2uav").layout()
     flown = replay(layout, [summary["best_actions"][i::2] for i in range(2)])
     assert flown.covered and flown.total_actions == summary["best_total_actions"]
@@ -488,8 +520,9 @@ def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_pat
     def rounds(history):  # the history without the wall time
         return [{k: v for k, v in entry.items() if k != "seconds"} for entry in history]
 
-    assert rounds(SearchTuning(cfg, tmp_path / "b").run()["history"]) == rounds(summary["history"])
-    stopped = SearchTuning(cfg, tmp_path / "c")
+    again = SearchTuning(cfg, tmp_path / "b", polish=polish_flight).run()
+    assert rounds(again["history"]) == rounds(summary["history"])
+    stopped = SearchTuning(cfg, tmp_path / "c", polish=polish_flight)
     first_round = stopped.round
 
     def interrupted():  # a SIGTERM during the first round
@@ -499,12 +532,14 @@ def test_search_fine_tuning_imitates_its_best_flight_and_resumes_exactly(tmp_pat
     stopped.round = interrupted
     with pytest.raises(RunInterruptedError, match="after round 1"):
         stopped.run()
-    resumed = SearchTuning(cfg, tmp_path / "c")
+    resumed = SearchTuning(cfg, tmp_path / "c", polish=polish_flight)
     assert resumed.step == 1 and type(resumed.net) is type(run.net)
     assert rounds(resumed.run()["history"]) == rounds(summary["history"])
     assert_same_weights(run.net, resumed.net)
     with pytest.raises(UavswarmError, match="init="):
-        SearchTuning(config_from_dict({**values, "init": ""}), tmp_path / "d")
+        SearchTuning(config_from_dict({**values, "init": ""}), tmp_path / "d", polish=polish_flight)
+    with pytest.raises(UavswarmError, match="tune_polish: no route local search"):
+        SearchTuning(cfg, tmp_path / "e")
 
 
 def test_the_fine_tuning_command(tmp_path, checkpoint):
@@ -563,7 +598,7 @@ def test_local_fine_tuning_starts_as_the_generalist_and_plans_only_its_swarm(tmp
     from uavswarm.algorithms.generalist.tuning import SearchTuning
 
     values = base_values(init=str(checkpoint), tune_map="paper-6x6-3uav", tune_mode="local", tune_rounds=2,
-                         tune_flights=6, tune_updates=40)  # fmt: skip
+                         tune_flights=6, tune_updates=40, tune_polish=0)  # fmt: skip
     layout = case("paper-6x6-3uav").layout()
     generalist, _ = load_weights(checkpoint)
     run = SearchTuning(config_from_dict(values), tmp_path / "local")
@@ -585,6 +620,22 @@ def test_local_fine_tuning_starts_as_the_generalist_and_plans_only_its_swarm(tmp
         make_plan(load_map("6x6", 2), "policy", checkpoint=str(tmp_path / "local" / "generalist.pt"))
     with pytest.raises(UavswarmError, match="start from a shared one"):  # the copies are not a generalist
         SearchTuning(config_from_dict({**values, "init": str(tmp_path / "local" / "generalist.pt")}), tmp_path / "x")
+    # a polish that finds nothing shorter leaves the run as it was: the search's stream is its own
+    calls = []
+
+    def nothing_shorter(layout, actions, kicks, seed):
+        calls.append((kicks, seed))
+        return actions
+
+    polished = SearchTuning(config_from_dict({**values, "tune_polish": 7}), tmp_path / "p", polish=nothing_shorter)
+    history = polished.run()["history"]
+    assert calls and calls[0] == (7, 0)  # round 1 (step 0) always has a new best flight; seed + round
+
+    def rounds(entries):
+        return [{k: v for k, v in e.items() if k not in ("seconds", "polished_total_actions")} for e in entries]
+
+    assert rounds(history) == rounds(summary["history"])
+    assert all(e["polished_total_actions"] == e["search_best_total_actions"] for e in history)
 
 
 def test_a_checkpoint_from_before_tune_mode_resumes_as_the_shared_network(tmp_path):

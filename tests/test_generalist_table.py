@@ -32,22 +32,53 @@ def test_rows_take_the_proven_optimum_or_the_bound_as_reference():
         (item.name, "greedy"): baseline(24, 12, 20, False),
         (item.name, "partition"): baseline(30, 15, 20, False),
         (item.name, "boustrophedon"): baseline(37, 19, 20, False),
+        (item.name, "improve"): baseline(22, 11, 22, True),
     }
     policy = [
         {"case": item.name, "planner": "policy", **figures(26, 13, fallback_moves=2, flights=1)},
-        {"case": item.name, "planner": "policy+search", **figures(23, 12, fallback_moves=0, flights=33)},
+        {"case": item.name, "planner": "policy+search", **figures(25, 13, fallback_moves=0, flights=33)},
+        {"case": item.name, "planner": "policy+polish", **figures(24, 12, fallback_moves=0, flights=20)},
     ]
     (row,) = case_rows([item], baselines, policy)
     assert row["reference"] == 22 and row["proven"] and row["best_known"] == 22
-    assert row["policy_ratio"] == pytest.approx(26 / 22) and row["policy+search_cycles"] == 12
+    assert row["policy_ratio"] == pytest.approx(26 / 22) and row["policy+search_cycles"] == 13
+    assert row["policy+polish_ratio"] == pytest.approx(24 / 22) and row["improve_total"] == 22
     assert row["fallback_moves"] == 2 and row["flights"] == 33
+    lines = summary_lines([row])
+    assert lines[-1] == (
+        "  - at most 1.10 times the optimum: greedy policy 0, with search 0, with search and polish 1 of 1 "
+        f"(mean ratio {24 / 22:.3f})"
+    )
     # unproven: the ratio is to the bound
     baselines[(item.name, "optimal")] = baseline(24, 12, 20, False)
     (row,) = case_rows([item], baselines, policy)
     assert row["reference"] == 20 and row["policy_ratio"] == pytest.approx(26 / 20)
     lines = summary_lines([row])
     assert lines[0] == "- zero-shot greedy flights with 0 fallback moves: 0 of 1 cases"
-    assert "paper cases (1): mean ratio to the optimum, greedy policy 1.300" in lines[-1]
+    assert "paper cases (1): mean ratio to the optimum, greedy policy 1.300" in lines[-2]
+
+
+def test_large_map_lines_compare_every_planner_with_the_best_heuristic_and_optimal():
+    item = case("test-large-00")
+    baselines = {
+        (item.name, p): {**baseline(total, 30, 100, False), "height": 12, "width": 12}
+        for p, total in (("optimal", 200), ("greedy", 250), ("partition", 200), ("boustrophedon", 300),
+                         ("improve", 150))
+    }  # fmt: skip
+    policy = [
+        {"case": item.name, "planner": p, **figures(total, 30, fallback_moves=0, flights=1)}
+        for p, total in (("policy", 190), ("policy+search", 180), ("policy+polish", 210))
+    ]
+    lines = summary_lines(case_rows([item], baselines, policy))
+    large = next(i for i, line in enumerate(lines) if line.startswith("- test maps 12x12"))
+    assert lines[large].endswith(
+        "below the best heuristic by 5.0% (greedy policy) and 10.0% (with search) on average (target 10%); "
+        "with search no worse than optimal after 60 s on 1 of 1"
+    )
+    assert lines[large + 1] == (
+        "  - with search and polish -5.0% below, no worse than optimal on 0 of 1; improve after 60 s 25.0% below, "
+        "on 1 of 1; mean ratio to the bound: with search 1.800, with search and polish 2.100, improve 1.500"
+    )
 
 
 def test_missing_figures_are_named():
@@ -104,24 +135,33 @@ def test_the_tuned_table_reads_each_run_beside_the_zero_shot_figures(tmp_path):
         "paper-5x5-1uav,paper,23,True,23,23\npaper-8x8-3uav,paper,64,True,78,76\ntest-small-00,test,31,True,35,31\n"
     )
     runs = tmp_path / "runs"
+
+    def rounds(*greedy_and_seconds):
+        return [{"tuned_greedy_total_actions": g, "seconds": t} for g, t in greedy_and_seconds]
+
     for name, best, greedy, seconds in (("paper-5x5-1uav", 23, 23, 20.0), ("paper-8x8-3uav", 71, 72, 200.0)):
         (runs / name).mkdir(parents=True)
         summary = {"tune_map": name, "best_total_actions": best, "tuned_greedy_total_actions": greedy,
-                   "steps": 5, "seconds": seconds}  # fmt: skip
+                   "steps": 2, "seconds": seconds, "history": rounds((greedy + 1, 5.0), (greedy, seconds))}  # fmt: skip
         (runs / name / "training.json").write_text(json.dumps(summary))
     local = runs / "paper-8x8-3uav-local"
     local.mkdir()
-    (local / "training.json").write_text(json.dumps({**summary, "best_total_actions": 66, "seconds": 150.0,
-                                                     "config": {"tune_mode": "local"}}))  # fmt: skip
+    # the kept weights (66) written after round 1, at 100 s; the run went on to 400 s
+    history = rounds((66, 100.0), (66, 250.0), (66, 400.0))
+    figures = {"best_total_actions": 66, "tuned_greedy_total_actions": 66, "seconds": 400.0, "steps": 3}
+    local_run = {**summary, **figures, "history": history, "config": {"tune_mode": "local"}}
+    (local / "training.json").write_text(json.dumps(local_run))
     rows = tuned_rows(runs, table)
     assert [(r["case"], r["mode"]) for r in rows] == [
         ("paper-5x5-1uav", "any"), ("paper-8x8-3uav", "global"), ("paper-8x8-3uav", "local")
     ]  # fmt: skip
-    assert rows[1]["ratio"] == pytest.approx(71 / 64) and rows[1]["zero_shot_search"] == 76
-    assert rows[2]["ratio"] == pytest.approx(66 / 64) and rows[2]["tuned_best"] == 66
+    assert rows[1]["ratio"] == pytest.approx(72 / 64) and rows[1]["zero_shot_search"] == 76  # the greedy flight's
+    assert rows[1]["kept_seconds"] == 200.0 and rows[0]["kept_seconds"] == 20.0
+    assert rows[2]["ratio"] == pytest.approx(66 / 64) and rows[2]["tuned_best"] == 66 and rows[2]["kept_seconds"] == 100
     text = markdown(rows)
-    assert "at most 300 s: 2 of 3 runs" in text and f"mean ratio {(1 + 71 / 64 + 66 / 64) / 3:.3f}" in text
-    assert "| paper-8x8-3uav | local | 64 | 78 | 76 | 66 | 72 | 1.031 | 5 | 150 |" in text
+    assert "written within 300 s: 2 of 3 runs" in text and f"mean ratio {(1 + 72 / 64 + 66 / 64) / 3:.3f}" in text
+    assert "kept weights written after 200 s at most; longest run 400 s." in text
+    assert "| paper-8x8-3uav | local | 64 | 78 | 76 | 66 | 66 | 1.031 | 3 | 100 | 400 |" in text
     (local / "training.json").write_text(json.dumps({**summary, "config": {"tune_mode": "global"}}))
     with pytest.raises(UavswarmError, match="not a tune_mode=local run"):
         tuned_rows(runs, table)

@@ -415,6 +415,7 @@ def test_impossible_coverage_is_a_clear_error(planner):
         ({"planner": "improve", "prove": 1}, "improve: prove must be true or false, got 1"),
         ({"planner": "policy", "endgame": "yes"}, "policy: endgame must be true or false, got 'yes'"),
         ({"planner": "policy", "opening": -1}, "policy: opening must be a non-negative integer, got -1"),
+        ({"planner": "policy", "polish": True}, "policy: polish must be a non-negative integer, got True"),
         ({"planner": "stc", "kicks": 5}, "planner 'stc' has no option 'kicks'"),
     ],
 )
@@ -501,6 +502,45 @@ def test_the_iterated_local_search_is_seeded_and_beats_the_local_optimum():
     assert kicked.actions != other.actions  # another random stream, another plan
     assert 64 <= kicked.total_actions < alone.total_actions and kicked.details["kicks_improving"] > 0
     assert_replays(kicked)
+
+
+def test_polish_improves_a_given_plan_and_keeps_it_when_nothing_is_shorter():
+    from uavswarm.planners.flight import fly
+    from uavswarm.planners.grid import Deadline
+    from uavswarm.planners.improve import polish
+
+    layout = load_map("9x9", 2)  # optimum 62; boustrophedon flies 119
+    grid = Grid(layout)
+    start = make_plan(layout, "boustrophedon")
+    walks = [_walk(grid, start.actions[i], grid.starts[i]) for i in range(2)]
+    assert fly(grid, walks).total_actions == start.total_actions == 119
+    polished, details = polish(grid, walks, Deadline(60), kicks=50, seed=0)
+    again, _ = polish(grid, walks, Deadline(60), kicks=50, seed=0)
+    flown = fly(grid, polished)
+    assert details["improved"] and details["kicks"] == 50 and details["rounds"] > 0
+    assert polished == again  # seeded: the same walks
+    assert 62 <= flown.total_actions < 119 and flown.covered
+    # a start the search cannot shorten comes back as it was (an optimum: nothing is below it)
+    best = [_walk(grid, a, s) for a, s in zip(paper_plan("9x9", 2, "optimal").actions, grid.starts)]
+    kept, details = polish(grid, best, Deadline(60), kicks=20, seed=0)
+    assert kept == best and not details["improved"]
+    # with the deadline already passed nothing is searched: the routes read off the plan are only
+    # flown along shortest paths (the cells another UAV covered first dropped), never longer
+    late, details = polish(grid, walks, Deadline(0), kicks=50, seed=0)
+    assert details["rounds"] == details["kicks"] == 0
+    assert fly(grid, late).total_actions <= 119 and fly(grid, late).covered
+
+
+def _walk(grid, actions, start):
+    """The cells a UAV visits flying ``actions`` from ``start``."""
+    from uavswarm.task.maps import MOVES
+
+    walk = [start]
+    for action in actions:
+        r, c = grid.cells[walk[-1]]
+        dr, dc = MOVES[action]
+        walk.append(grid.index.get((r + dr, c + dc), walk[-1]))
+    return walk
 
 
 def _route_length(dist, order):

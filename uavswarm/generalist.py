@@ -54,7 +54,12 @@ def main(cfg: DictConfig) -> None:
             logger = get_logger("tensorboard", logger_name=str(out_dir), experiment_name="tensorboard")
             searching = config.tune_map and config.tune_method == "search"
             kind = ExpertIteration if config.method == "expert" else SearchTuning if searching else GeneralistRun
-            run = kind(config, out_dir, logger)
+            if kind is SearchTuning:
+                from uavswarm.planners.policy import polish_flight
+
+                run = SearchTuning(config, out_dir, logger, polish_flight)
+            else:
+                run = kind(config, out_dir, logger)
             if run.step:
                 unit = "map" if config.method == "expert" else "round" if searching else "step"
                 print(f"resuming from {unit} {run.step}")

@@ -15,3 +15,6 @@ opening: 256    # with several UAVs the search first flies greedily from every d
                 # moves deep as there are at most this many (policy.openings); 0 = none
 endgame: true   # the search's endgame (endgame.py): when no one-move change shortens the best flight, its end
                 # is flown again by exact branch and bound (at most 40 cells back, 20,000 states) where that is shorter
+polish: 0       # K > 0: the search ends at half the time limit, and planner=improve's route local search polishes its
+                # best flight with the rest (cells moved between the UAVs' routes, each route reordered, then up to K
+                # kicks from the stream seed; no exact stage); the better plan is kept, details.polish says what it did

@@ -95,7 +95,7 @@ class _Planner:
 def _policy(grid: Grid, objective: str, deadline: Deadline, options: dict) -> tuple[list[Walk], None, dict]:
     from uavswarm.planners.policy import policy  # torch loads only for this planner
 
-    walks, details = policy(grid, deadline, **options)
+    walks, details = policy(grid, deadline, objective=objective, **options)
     return walks, None, details
 
 
@@ -116,7 +116,15 @@ PLANNERS: dict[str, _Planner] = {
     ),
     "boustrophedon": _Planner(lambda grid, objective, deadline, o: (boustrophedon(grid, deadline), None, {}), {}),
     "policy": _Planner(
-        _policy, {"checkpoint": "path", "rollouts": "count", "seed": "count", "endgame": "flag", "opening": "count"}
+        _policy,
+        {
+            "checkpoint": "path",
+            "rollouts": "count",
+            "seed": "count",
+            "endgame": "flag",
+            "opening": "count",
+            "polish": "count",
+        },
     ),
     "improve": _Planner(_improve, {"kicks": "count", "seed": "count", "prove": "flag"}),
     "stc": _Planner(lambda grid, objective, deadline, o: (stc(grid, deadline), None, {}), {}),
@@ -189,11 +197,12 @@ def make_plan(
             plan are not interrupted (linear in the cells).
         options: the planner's own: ``workers`` (optimal: CP-SAT threads, default 1),
             ``iterations`` (partition, darp: balancing rounds, default 200), ``checkpoint``,
-            ``rollouts``, ``seed``, ``endgame`` and ``opening`` (policy: the weights, default the
-            shipped ones; sampled flights of the search, default 0; their random stream; the
-            search's exact endgame, default True; the openings it flies first, default 256, 0
-            none); ``kicks``, ``seed`` and ``prove`` (improve: rounds of its iterated local
-            search, default 1000; their random stream, default 0; its exact stage, default True).
+            ``rollouts``, ``seed``, ``endgame``, ``opening`` and ``polish`` (policy: the weights,
+            default the shipped ones; sampled flights of the search, default 0; their random
+            stream; the search's exact endgame, default True; the openings it flies first, default
+            256, 0 none; the kicks of the route local search from its best flight, default 0:
+            none); ``kicks``, ``seed`` and ``prove`` (improve: rounds of its iterated local search,
+            default 1000; their random stream, default 0; its exact stage, default True).
 
     Raises:
         UavswarmError: unknown planner, objective or option, a bad value, a map that cannot be

@@ -2,15 +2,18 @@
 
 ``python -m uavswarm.planners.generalist_table [--split test,paper] [--checkpoint FILE]
 [--search-seconds 10] [--rollouts 100000] [--seed 0] [--baselines docs/generalist/baselines.csv]
-[--out-dir docs/generalist]`` flies ``planner=policy`` on every case of the splits twice, its
-greedy flight (``policy``) and with the search (``policy+search``: up to ``--rollouts`` sampled
+[--out-dir docs/generalist]`` flies ``planner=policy`` on every case of the splits three times:
+its greedy flight (``policy``), with the search (``policy+search``: up to ``--rollouts`` sampled
 flights within ``--search-seconds``, by default as many as the time allows, from the random
-stream ``--seed``), into ``policy.csv`` (resumable like the baselines: rows already there are
-kept; rows of another seed are refused), then writes
+stream ``--seed``), and with the search for half that time and the route local search of
+``planner=improve`` from its best flight for the rest (``policy+polish``: ``planner.polish``,
+:data:`POLISH_KICKS` kicks), into ``policy.csv`` (resumable like the baselines: rows already
+there are kept; rows of another seed are refused), then writes
 ``table.md`` and ``table.csv``: per case the proven optimum or the best plan and proven bound,
-every planner's total actions and makespan (cycles), the seconds each took, the ratios to the
-optimum (or to the bound, an upper estimate of the ratio), and a summary against the
-generalist's targets. None of the maps was trained on
+every planner's total actions and makespan (cycles), ``planner=improve`` after 60 s among them
+(from the baselines file: the classical planner the polish borrows from), the seconds each took,
+the ratios to the optimum (or to the bound, an upper estimate of the ratio), and a summary against
+the generalist's targets. None of the maps was trained on
 (:func:`uavswarm.task.suite.held_out`).
 """
 
@@ -34,17 +37,20 @@ POLICY_COLUMNS = (
     *("total_actions", "cycles", "sum_path_lengths", "fallback_moves", "flights", "seconds", "seed"),
 )
 HEURISTICS = ("greedy", "partition", "boustrophedon")
-PLANNERS = ("optimal", *HEURISTICS, "policy", "policy+search")
+BASELINE_PLANNERS = ("optimal", *HEURISTICS, "improve")  # from the baselines file, 60 s each
+POLICY_PLANNERS = ("policy", "policy+search", "policy+polish")
+PLANNERS = (*BASELINE_PLANNERS, *POLICY_PLANNERS)
+POLISH_KICKS = 1000  # policy+polish: planner.polish, planner=improve's default kicks
 DEFAULT_OUT_DIR = Path("docs/generalist")
 
 
 def policy_row(
     item: Case, planner: str, checkpoint: str, search_seconds: float, rollouts: int, seed: int = 0
 ) -> dict[str, str]:
-    """The CSV row of the policy's greedy flight (``policy``) or its search (``policy+search``,
-    from the random stream ``seed``)."""
+    """The CSV row of the policy's greedy flight (``policy``), its search (``policy+search``, from
+    the random stream ``seed``) or its search and polish (``policy+polish``)."""
     layout = item.layout()
-    search = planner == "policy+search"
+    search = planner != "policy"
     forget_distances()  # every plan from nothing, as a new map's
     plan = make_plan(
         layout,
@@ -53,6 +59,7 @@ def policy_row(
         checkpoint=checkpoint,
         rollouts=rollouts if search else 0,
         seed=seed,
+        polish=POLISH_KICKS if planner == "policy+polish" else 0,
     )
     figures = (plan.total_actions, plan.cycles, plan.sum_path_lengths)
     return {
@@ -94,7 +101,7 @@ def run_policy(
         raise UavswarmError(f"{out}: rows of --seed {', '.join(other)}, not {seed}: give another --out-dir")
     done = {(r["case"], r["planner"]) for r in rows}
     for item in items:
-        for planner in ("policy", "policy+search"):
+        for planner in POLICY_PLANNERS:
             if (item.name, planner) in done:
                 continue
             row = policy_row(item, planner, checkpoint, search_seconds, rollouts, seed)
@@ -113,8 +120,8 @@ def case_rows(items: list[Case], baselines: dict, policy: list[dict]) -> list[di
     flown = {(r["case"], r["planner"]): r for r in policy}
     out = []
     for item in items:
-        found = {p: baselines.get((item.name, p)) for p in PLANNERS[:4]}
-        found.update({p: flown.get((item.name, p)) for p in PLANNERS[4:]})
+        found = {p: baselines.get((item.name, p)) for p in BASELINE_PLANNERS}
+        found.update({p: flown.get((item.name, p)) for p in POLICY_PLANNERS})
         missing = [p for p, r in found.items() if r is None or r.get("total_actions") is None]
         if missing:
             raise UavswarmError(f"{item.name}: no figures for {', '.join(missing)} (run the baselines and the policy)")
@@ -159,21 +166,46 @@ def summary_lines(rows: list[dict]) -> list[str]:
         f"- test maps up to 10x10 with a proven optimum ({len(small)}): mean ratio greedy policy "
         f"{share(small, 'policy_ratio')} (target 1.10), with search {share(small, 'policy+search_ratio')} (target 1.03)"
     )
+    lines.append(
+        f"  - with search and polish {share(small, 'policy+polish_ratio')}; improve after 60 s "
+        f"{share(small, 'improve_ratio')}"
+    )
     large = [r for r in rows if r["split"] == "test" and r["cells"] >= 144]
     if large:
-        gain = [1 - r["policy+search_total"] / min(r[f"{h}_total"] for h in HEURISTICS) for r in large]
-        greedy_gain = [1 - r["policy_total"] / min(r[f"{h}_total"] for h in HEURISTICS) for r in large]
-        beats = sum(r["policy+search_total"] <= r["optimal_total"] for r in large)
+
+        def gain(planner: str) -> str:
+            below = [1 - r[f"{planner}_total"] / min(r[f"{h}_total"] for h in HEURISTICS) for r in large]
+            return f"{100 * mean(below):.1f}%"
+
+        def beats(planner: str) -> int:
+            return sum(r[f"{planner}_total"] <= r["optimal_total"] for r in large)
+
         lines.append(
             f"- test maps 12x12 to 32x32 ({len(large)}): total actions below the best heuristic by "
-            f"{100 * mean(greedy_gain):.1f}% (greedy policy) and {100 * mean(gain):.1f}% (with search) on average "
-            f"(target 10%); with search no worse than optimal after 60 s on {beats} of {len(large)}"
+            f"{gain('policy')} (greedy policy) and {gain('policy+search')} (with search) on average "
+            f"(target 10%); with search no worse than optimal after 60 s on {beats('policy+search')} of {len(large)}"
+        )
+        lines.append(
+            f"  - with search and polish {gain('policy+polish')} below, no worse than optimal on "
+            f"{beats('policy+polish')} of {len(large)}; improve after 60 s {gain('improve')} below, "
+            f"on {beats('improve')} of {len(large)}; mean ratio to the bound: with search "
+            f"{share(large, 'policy+search_ratio')}, with search and polish {share(large, 'policy+polish_ratio')}, "
+            f"improve {share(large, 'improve_ratio')}"
         )
     paper = [r for r in rows if r["split"] == "paper"]
+
+    def within(planner: str) -> int:
+        return sum(r[f"{planner}_ratio"] <= 1.10 for r in paper)
+
     lines.append(
         f"- paper cases ({len(paper)}): mean ratio to the optimum, greedy policy {share(paper, 'policy_ratio')} "
         f"(target 1.10), with search {share(paper, 'policy+search_ratio')}; worst greedy "
         f"{max((r['policy_ratio'] for r in paper), default=float('nan')):.3f}"
+    )
+    lines.append(
+        f"  - at most 1.10 times the optimum: greedy policy {within('policy')}, with search "
+        f"{within('policy+search')}, with search and polish {within('policy+polish')} of {len(paper)} "
+        f"(mean ratio {share(paper, 'policy+polish_ratio')})"
     )
     big = [r for r in rows if r["cells"] >= 1024 and r["uavs"] >= 8]
     if big:
@@ -187,10 +219,13 @@ def markdown(rows: list[dict], checkpoint: str, search_seconds: float, rollouts:
     """The table as markdown, with its summary."""
     head = (
         "| case | size | UAVs | free | optimum (or bound) | optimal 60 s | greedy | partition | boustrophedon "
-        "| policy | policy + search | policy fallback | seconds: optimal / policy / search |"
+        "| improve 60 s | policy | policy + search | policy + search + polish | policy fallback "
+        "| seconds: optimal / policy / search / polish |"
     )
     lines = [
-        f"Policy: `{checkpoint}`; search: up to {rollouts:,} sampled flights in {search_seconds:g} s, seed {seed}. "
+        f"Policy: `{checkpoint}`; search: up to {rollouts:,} sampled flights in {search_seconds:g} s, seed {seed}; "
+        f"search + polish: the search for {search_seconds / 2:g} s, then planner=improve's route local search "
+        f"({POLISH_KICKS:,} kicks at most) from its best flight until {search_seconds:g} s. "
         "Each cell: total actions / makespan (cycles), and the ratio of total actions to the optimum "
         "(or to the proven bound, marked ≥ and ↑, when the optimum is not proven).",
         "",
@@ -208,7 +243,7 @@ def markdown(rows: list[dict], checkpoint: str, search_seconds: float, rollouts:
             f"| {r['case']} | {r['size']} | {r['uavs']} | {r['free_cells']} | {ref} | "
             + " | ".join(cell(p) for p in PLANNERS)
             + f" | {r['fallback_moves']} | {r['optimal_seconds']:.1f} / {r['policy_seconds']:.2f} / "
-            f"{r['policy+search_seconds']:.1f} |"
+            f"{r['policy+search_seconds']:.1f} / {r['policy+polish_seconds']:.1f} |"
         )
     lines += ["", "↑: ratio to the proven lower bound (the optimum is not proven), so the true ratio is lower.", ""]
     lines += ["Targets:", "", *summary_lines(rows)]

@@ -5,8 +5,10 @@ docs/generalist/table.csv] [--out docs/generalist/tuned.md]`` reads the ``traini
 every fine-tuning run ``RUNS/<case>/`` (``python -m uavswarm.generalist init=... tune_map=<case>
 out=RUNS/<case>``) and the zero-shot figures of the same case from ``make generalist-table``'s
 ``table.csv``, and writes per case: the optimum, the zero-shot greedy flight and search (10 s),
-the fine-tuned run's best flight and its tuned network's greedy flight, with ratios, rounds and
-seconds, and the target's count (at most 1.05 times the optimum within 5 minutes). A case tuned
+the fine-tuned run's best flight and its tuned network's greedy flight (the kept weights), the
+latter's ratio to the optimum, the rounds, the seconds after which the kept weights were written
+(the end of the first round whose greedy flight was that short) and the run's seconds, and the
+target's count: the kept weights within 1.05 times the optimum, written within 5 minutes. A case tuned
 with ``tune_mode=local`` too (``out=RUNS/<case>-local``) has a second row: the paper's 25
 configurations are its 5 one-UAV cases and its 10 cases of 2-3 UAVs in both modes.
 """
@@ -36,6 +38,8 @@ def tuned_row(case: dict, mode: str, summary: Path, table: Path) -> dict:
         if run.get("config", {}).get("tune_mode", "global") != ("global" if mode == "any" else mode):
             raise UavswarmError(f"{summary}: not a tune_mode={mode} run (a {mode} run's folder)")
         reference = int(case["reference"])
+        greedy = int(run["tuned_greedy_total_actions"])
+        kept = min(float(e["seconds"]) for e in run["history"] if int(e["tuned_greedy_total_actions"]) == greedy)
         return {
             "case": case["case"],
             "mode": mode,
@@ -43,12 +47,18 @@ def tuned_row(case: dict, mode: str, summary: Path, table: Path) -> dict:
             "zero_shot": int(case["policy_total"]),
             "zero_shot_search": int(case["policy+search_total"]),
             "tuned_best": int(run["best_total_actions"]),
-            "tuned_greedy": int(run["tuned_greedy_total_actions"]),
-            "ratio": int(run["best_total_actions"]) / reference,
+            "tuned_greedy": greedy,
+            "ratio": greedy / reference,
             "rounds": int(run["steps"]),
+            "kept_seconds": kept,
             "seconds": float(run["seconds"]),
         }
-    except (ValueError, KeyError, TypeError, AttributeError) as error:  # JSONDecodeError is a ValueError
+    except (
+        ValueError,
+        KeyError,
+        TypeError,
+        AttributeError,
+    ) as error:  # bad JSON, or no round (min): ValueError
         raise UavswarmError(f"{summary} or {table}: unreadable figures for {case['case']} ({error})") from None
 
 
@@ -83,21 +93,24 @@ def markdown(rows: list[dict]) -> str:
     """The table, and the target's line."""
     lines = [
         "| case | mode | optimum | zero-shot greedy | zero-shot search (10 s) | fine-tuned: best flight "
-        "| its greedy flight | ratio | rounds | seconds |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| its greedy flight | ratio | rounds | kept after (s) | seconds |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['case']} | {r['mode']} | {r['optimum']} | {r['zero_shot']} | {r['zero_shot_search']} "
-            f"| {r['tuned_best']} | {r['tuned_greedy']} | {r['ratio']:.3f} | {r['rounds']} | {r['seconds']:.0f} |"
+            f"| {r['tuned_best']} | {r['tuned_greedy']} | {r['ratio']:.3f} | {r['rounds']} | {r['kept_seconds']:.0f} "
+            f"| {r['seconds']:.0f} |"
         )
-    met = [r for r in rows if r["ratio"] <= TARGET_RATIO + 1e-9 and r["seconds"] <= TARGET_SECONDS]
+    met = [r for r in rows if r["ratio"] <= TARGET_RATIO + 1e-9 and r["kept_seconds"] <= TARGET_SECONDS]
     lines += [
         "",
-        f"Within {TARGET_RATIO} times the optimum in at most {TARGET_SECONDS:.0f} s: {len(met)} of {len(rows)} runs; "
+        f"Kept weights within {TARGET_RATIO} times the optimum, written within {TARGET_SECONDS:.0f} s: "
+        f"{len(met)} of {len(rows)} runs; "
         f"mean ratio {mean(r['ratio'] for r in rows):.3f} (zero-shot greedy "
         f"{mean(r['zero_shot'] / r['optimum'] for r in rows):.3f}, search "
         f"{mean(r['zero_shot_search'] / r['optimum'] for r in rows):.3f}); "
+        f"kept weights written after {max(r['kept_seconds'] for r in rows):.0f} s at most; "
         f"longest run {max(r['seconds'] for r in rows):.0f} s.",
     ]
     return "\n".join(lines) + "\n"

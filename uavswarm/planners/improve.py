@@ -126,7 +126,7 @@ class RouteSearch:
     def round(self, deadline: Deadline | None = None) -> bool:
         """One improving move, if there is one; False at a local optimum (or the deadline)."""
         order = sorted(range(len(self.routes)), key=lambda i: (-self.lengths[i], i))
-        if any(self._round_from(i, deadline) for i in (order if self.by_sum else order[:1])):
+        if len(order) > 1 and any(self._round_from(i, deadline) for i in (order if self.by_sum else order[:1])):
             return True
         # a shorter route lowers the key whichever it is (the lengths are compared longest first)
         for i in [i for i in order if i in self.unordered]:
@@ -329,20 +329,16 @@ def improve(
     before = {name: max(searches[name].lengths) for name in ranked}
     rounds = dict.fromkeys(ranked, 0)
     flown = {}
-    # a cell can only move between UAVs that share a component: else nothing is to be searched
-    movable = len({grid.component[s] for s in grid.starts}) < grid.n_uavs
-    for name in ranked if movable else ():
+    for name in ranked if movable(grid) else ():
         search = searches[name]
-        while not deadline.passed() and search.round(deadline):  # the longest route first
-            rounds[name] += 1
+        rounds[name] = descend(search, deadline)
         if rounds[name]:
             flown[f"improve:{name}"] = walks_of(grid, search.routes)
         if objective == "sum_of_lengths" and not deadline.passed():
             # then the sum of the routes, from there, on a copy: the better of the two is kept
             second = search.copy()
             second.by_sum = True
-            while not deadline.passed() and second.round(deadline):
-                rounds[name] += 1
+            rounds[name] += descend(second, deadline)
             walks = walks_of(grid, second.routes)
             if _value(grid, walks, objective) < _value(grid, flown.get(f"improve:{name}", starts[name]), objective):
                 flown[f"improve:{name}"], searches[name] = walks, second
@@ -352,19 +348,7 @@ def improve(
     for search in searches.values():
         search.by_sum = objective == "sum_of_lengths"
     base = min(ranked, key=lambda n: (searches[n].key(searches[n].lengths), ranked.index(n)))
-    current, done, kept_kicks = searches[base], 0, 0
-    rng = random.Random(seed)
-    while movable and done < kicks and not deadline.passed():
-        trial = current.copy()
-        trial.kick(rng, rng.randint(1, 4))
-        while trial.round(deadline):
-            pass
-        if deadline.passed():
-            break  # a search cut short is not a local optimum: not counted, not kept
-        done += 1
-        if trial.key(trial.lengths) <= current.key(current.lengths):  # sideways moves too: plateaus
-            kept_kicks += trial.key(trial.lengths) < current.key(current.lengths)
-            current = trial
+    current, done, kept_kicks = iterate(searches[base], random.Random(seed), kicks if movable(grid) else 0, deadline)
     if kept_kicks:
         flown[f"improve:{base}+kicks"] = walks_of(grid, current.routes)
     flown.update(starts)
@@ -388,6 +372,59 @@ def improve(
     if walks is not flown[kept]:
         details["kept"] = "exact"
     return walks, bound, details
+
+
+def movable(grid: Grid) -> bool:
+    """Whether a cell can move between routes: only between UAVs that share a component."""
+    return len({grid.component[s] for s in grid.starts}) < grid.n_uavs
+
+
+def descend(search: RouteSearch, deadline: Deadline) -> int:
+    """Improving moves on ``search`` until a local optimum or the deadline; how many were made."""
+    rounds = 0
+    while not deadline.passed() and search.round(deadline):  # the longest route first
+        rounds += 1
+    return rounds
+
+
+def iterate(search: RouteSearch, rng: random.Random, kicks: int, deadline: Deadline) -> tuple[RouteSearch, int, int]:
+    """The iterated local search from the local optimum ``search``: up to ``kicks`` kicks of one to
+    four cells, each followed by the local search, the result kept when its key is no worse (so it
+    also walks along plateaus). The routes reached, the kicks done and how many improved the key."""
+    current, done, improving = search, 0, 0
+    while done < kicks and not deadline.passed():
+        trial = current.copy()
+        trial.kick(rng, rng.randint(1, 4))
+        while trial.round(deadline):
+            pass
+        if deadline.passed():
+            break  # a search cut short is not a local optimum: not counted, not kept
+        done += 1
+        if trial.key(trial.lengths) <= current.key(current.lengths):
+            improving += trial.key(trial.lengths) < current.key(current.lengths)
+            current = trial
+    return current, done, improving
+
+
+def polish(
+    grid: Grid,
+    walks: list[Walk],
+    deadline: Deadline,
+    objective: str = "total_actions",
+    kicks: int = 1000,
+    seed: int = 0,
+) -> tuple[list[Walk], dict]:
+    """The route local search and its kicks (no exact stage) from one given plan, ``walks``: the
+    better of the improved walks and ``walks`` by ``objective`` (``walks`` on ties), and what the
+    search did (``rounds``, ``kicks``, ``kicks_improving``, ``improved``: whether the walks
+    returned are the search's). ``planner=policy``'s ``polish`` runs it from the policy's flight."""
+    search = RouteSearch(grid, routes_of(grid, walks), by_sum=objective == "sum_of_lengths")
+    rounds = descend(search, deadline)  # the reordering of each route, one UAV's too
+    final, done, improving = iterate(search, random.Random(seed), kicks if movable(grid) else 0, deadline)
+    found = walks_of(grid, final.routes)
+    better = _value(grid, found, objective) < _value(grid, walks, objective)
+    details = {"rounds": rounds, "kicks": done, "kicks_improving": improving, "improved": better}
+    return (found if better else walks), details
 
 
 def _exact_stage(grid: Grid, objective: str, deadline: Deadline, walks: list[Walk]) -> tuple[list[Walk], int, str]:

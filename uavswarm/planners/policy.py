@@ -21,6 +21,15 @@ again by exact branch and bound where that is shorter. On a larger map they fly 
 in batches (:func:`search_batch`: fewer flights the larger the map, so that a batch ends within
 seconds), flight ``i`` of a batch at temperature ``SEARCH_TEMPERATURES[i mod 8]``. Given the seed
 and ``K``, and a time limit that is not reached, the plan is the same on every run.
+
+With ``polish=K`` (``K > 0``) the search ends at :data:`POLISH_SHARE` of the time limit, and the
+rest goes to ``planner=improve``'s route local search started from the best flight
+(:func:`~uavswarm.planners.improve.polish`: cells moved between the UAVs' routes and each route
+reordered, to a local optimum, then up to ``K`` kicks, from the stream ``seed``; no exact stage); the plan is
+the better of the two by the objective, and ``details.polish`` says what the local search did. The
+learned policy then chooses where the local search starts, a classical method finishes the plan:
+``policy + search + polish`` in the tables, beside ``planner=improve``, which starts from the
+heuristics' plans instead.
 """
 
 from __future__ import annotations
@@ -28,12 +37,14 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
+from uavswarm.planners.flight import fly
 from uavswarm.planners.grid import Deadline, Grid
-from uavswarm.task.maps import MOVES
+from uavswarm.task.maps import MOVES, Map
 
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parents[1] / "data" / "generalist.pt"
 SEARCH_BATCH = 16
 SEARCH_BATCH_CELLS = 4096  # free cells x flights per batch at most (at least one flight)
+POLISH_SHARE = 0.5  # with polish, the search's share of the time limit; the local search has the rest
 
 
 def search_batch(free_cells: int) -> int:
@@ -57,8 +68,11 @@ def policy(
     seed: int = 0,
     endgame: bool = True,
     opening: int | None = None,
+    polish: int = 0,
+    objective: str = "total_actions",
 ) -> tuple[list[list[int]], dict]:
-    """One walk per UAV from the policy's best flight, and what the plan's ``details`` record."""
+    """One walk per UAV from the policy's best flight (polished by the route local search with
+    ``polish`` kicks, judged by ``objective``), and what the plan's ``details`` record."""
     import torch
 
     from uavswarm.algorithms.generalist.policy import (
@@ -74,6 +88,7 @@ def policy(
     net = network(path)
     layout = grid.layout
     generator = torch.Generator().manual_seed(seed)
+    whole, deadline = deadline, Deadline(deadline.left() * POLISH_SHARE) if polish else deadline
     if flies_alone(layout):
         greedy, best, flown = search_alone(
             net,
@@ -104,7 +119,28 @@ def policy(
         "flights": flown,
         "greedy_total_actions": greedy.total_actions,
     }
-    return walks_of(grid, best.actions), details
+    walks = walks_of(grid, best.actions)
+    if polish:
+        from uavswarm.planners.improve import polish as route_search
+
+        walks, details["polish"] = route_search(grid, walks, whole, objective, polish, seed)
+        details["search_total_actions"] = best.total_actions
+    return walks, details
+
+
+def polish_flight(layout: Map, actions: list[int], kicks: int, seed: int) -> list[int]:
+    """The flight ``actions`` (UAV ``t mod n``'s action ``t``) polished without a time limit by the
+    route local search (:func:`~uavswarm.planners.improve.polish`, ``kicks`` kicks from the stream
+    ``seed``): the polished plan's actions in the same turn order, or ``actions`` where it finds
+    nothing shorter. The fine-tuning's ``tune_polish`` (the entry point hands it this function)."""
+    from uavswarm.planners.improve import polish
+
+    grid = Grid(layout)
+    walks, details = polish(grid, walks_of(grid, actions), Deadline(), "total_actions", kicks, seed)
+    if not details["improved"]:
+        return actions
+    flown = fly(grid, walks)
+    return [flown.actions[t % grid.n_uavs][t // grid.n_uavs] for t in range(flown.total_actions)]
 
 
 def walks_of(grid: Grid, actions: list[int]) -> list[list[int]]:

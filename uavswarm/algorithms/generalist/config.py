@@ -64,6 +64,7 @@ class GeneralistConfig:
     tune_patience: int
     tune_flights: int
     tune_updates: int
+    tune_polish: int
     device: str
     threads: int
     progress: bool
@@ -86,7 +87,7 @@ def config_from_dict(values: dict) -> GeneralistConfig:
     integer(cfg.expert_eval_every, "expert_eval_every", 1)
     for key in ("tune_rounds", "tune_flights", "tune_updates", "expert_maps", "expert_flights", "expert_updates"):
         integer(getattr(cfg, key), key, 1)
-    for key in ("learning_starts", "eval_every", "eval_maps", "checkpoint_every", "tune_patience"):
+    for key in ("learning_starts", "eval_every", "eval_maps", "checkpoint_every", "tune_patience", "tune_polish"):
         integer(getattr(cfg, key), key, 0)
     check_range(cfg.lr, "lr", 0.0, 1.0, low_open=True)
     check_range(cfg.gamma, "gamma", 0.0, 1.0)

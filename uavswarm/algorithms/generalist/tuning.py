@@ -8,7 +8,13 @@ is then imitated for ``tune_updates`` Adam steps of DQfD's large-margin loss
 network's greedy flight becomes that flight. The next round's search starts from there: its branches
 and redraws leave the best flight where the tuned network now acts differently from the generalist,
 and find what the zero-shot search, bound to the generalist's moves, cannot. This is expert
-iteration on a single map with the policy-guided search as the expert. It stops after
+iteration on a single map with the policy-guided search as the expert. With ``tune_polish=K``
+(``K > 0``) a round whose search found a flight shorter than the best so far (and above the lower
+bound from the starts) first polishes it by ``planner=improve``'s route local search (the function
+the entry point hands in, :func:`uavswarm.planners.policy.polish_flight`: cells moved between the
+UAVs' routes and each route reordered, then ``K`` kicks, no time limit), and the polished flight,
+where shorter, is the one imitated: the expert is then the search and a classical local search
+together. It stops after
 ``tune_rounds`` rounds, or after ``tune_patience`` rounds in a row without a shorter flight. With
 ``tune_mode=local`` every UAV flies its own copy of the generalist
 (:class:`~uavswarm.algorithms.generalist.net.LocalQNets`, the paper's local mode), and each copy
@@ -24,6 +30,7 @@ stream and the history, so a stopped run resumes exactly.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -38,6 +45,7 @@ from uavswarm.algorithms.generalist.policy import (
     SEARCH_TEMPERATURES,
     Rollout,
     flies_alone,
+    flight_budget,
     fly_policy,
     save_weights,
     search_alone,
@@ -54,7 +62,12 @@ from uavswarm.errors import UavswarmError
 from uavswarm.results import write_json_atomic
 from uavswarm.rl.checkpoint import CHECKPOINT_FILE, load_checkpoint, save_checkpoint
 from uavswarm.rl.stopping import StopsOnSignal
+from uavswarm.task.maps import Map
 from uavswarm.task.suite import case
+
+# (map, flight's actions, kicks, seed) -> a flight as short or shorter: the entry point hands in
+# planners.policy.polish_flight (the algorithms do not import the planners)
+Polish = Callable[[Map, list[int], int, int], list[int]]
 
 
 def flight_states(layout, radius: int, actions: list[int]) -> TensorDict:
@@ -82,15 +95,18 @@ class SearchTuning(StopsOnSignal):
     """One search-and-imitation fine-tuning run into ``out_dir`` (see the module docstring),
     resumed from its checkpoint when one is there."""
 
-    def __init__(self, cfg: GeneralistConfig, out_dir: Path, logger=None):
+    def __init__(self, cfg: GeneralistConfig, out_dir: Path, logger=None, polish: Polish | None = None):
         if not cfg.init:
             raise UavswarmError("tune_method=search fine-tunes given weights: set init=FILE (e.g. the shipped one)")
-        self.cfg, self.out_dir, self.logger = cfg, Path(out_dir), logger
+        if cfg.tune_polish and polish is None:
+            raise UavswarmError("tune_polish: no route local search was given to polish the flights with")
+        self.cfg, self.out_dir, self.logger, self.polish = cfg, Path(out_dir), logger, polish
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.layout = case(cfg.tune_map).layout()
         if not flies_alone(self.layout):  # search_alone's maps
             raise UavswarmError(f"tune_method=search: {cfg.tune_map} has more than {flight.MAX_FREE_CELLS} free cells")
         self.net = make_net(cfg)
+        self.floor = flight.WindowFlight(self.layout, self.net.radius).least_actions_left()  # no flight is shorter
         if cfg.tune_mode == "local":
             self.net = LocalQNets.from_shared(self.net, len(self.layout.starts))
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
@@ -138,6 +154,10 @@ class SearchTuning(StopsOnSignal):
         greedy, found, flown = search_alone(
             self.net, layout, cfg.tune_flights, SEARCH_TEMPERATURES, self.generator, lambda: False
         )
+        searched = found.total_actions
+        new = self.best is None or searched < self.best.total_actions
+        if cfg.tune_polish and new and searched > self.floor:  # at the floor nothing is shorter
+            found = self.polished(found)
         if self.best is None or found.total_actions < self.best.total_actions:
             self.best, self.stale = found, 0
         else:
@@ -159,13 +179,24 @@ class SearchTuning(StopsOnSignal):
         return {
             "step": self.step + 1,
             "search_greedy_total_actions": greedy.total_actions,
-            "search_best_total_actions": found.total_actions,
+            "search_best_total_actions": searched,
+            "polished_total_actions": found.total_actions,
             "best_total_actions": self.best.total_actions,
             "tuned_greedy_total_actions": tuned.total_actions,
             "tuned_greedy_fallback_moves": tuned.fallback_moves,
             "flights": flown,
             "imitation_loss": float(loss.detach()),
         }
+
+    def polished(self, found: Rollout) -> Rollout:
+        """The search's new best flight polished by the route local search (``tune_polish`` kicks
+        from the stream ``seed + round``, so the search's own stream is untouched and a polish
+        that finds nothing shorter leaves the run as it was without it), or ``found``."""
+        actions = self.polish(self.layout, found.actions, self.cfg.tune_polish, self.cfg.seed + self.step)
+        if len(actions) >= found.total_actions:
+            return found
+        window = flight.WindowFlight(self.layout, self.net.radius)
+        return Rollout(actions, flight.fly_prefix(window, actions, flight_budget(self.layout)[0]))
 
     def run(self) -> dict:
         """Fine-tune to ``cfg.tune_rounds`` rounds (or patience); the summary written to ``training.json``."""
