@@ -35,6 +35,9 @@ the plan's, one CP-SAT probe at a time, and returns a better plan if a probe fin
 is then proven optimal, or its bound raised as far as the time allowed (``details["exact"]``
 says which, or why the stage did not run). On the paper's maps it finishes in seconds; on large
 maps the local search takes the whole time limit and the stage does not run.
+
+:func:`polish` is the local search and its kicks from one given plan (no starting planners, no
+exact stage): ``planner=policy``'s ``polish`` runs it from the learned policy's best flight.
 """
 
 from __future__ import annotations
