@@ -322,7 +322,6 @@ def test_polish_is_the_route_local_search_from_the_searchs_best_flight(checkpoin
     )[1]
     walks, details = polish(grid, walks_of(grid, best.actions), Deadline(60), "total_actions", 30, 3)
     assert details == plan.details["polish"] and plan.actions == fly(grid, walks).actions
-    assert plan.total_actions <= searched.total_actions
     assert plan.details["polish"]["improved"] and plan.total_actions < searched.total_actions
     flown = replay(layout, plan.actions)
     assert flown.covered and flown.total_actions == plan.total_actions
@@ -646,6 +645,21 @@ def test_a_checkpoint_from_before_tune_mode_resumes_as_the_shared_network(tmp_pa
     refuse_other_config(saved, cfg, tmp_path / "checkpoint.pt")  # global: the same run
     with pytest.raises(UavswarmError, match="differs in tune_mode"):
         refuse_other_config(saved, dataclasses.replace(cfg, tune_mode="local"), tmp_path / "checkpoint.pt")
+
+
+def test_a_checkpoint_from_before_tune_polish_resumes_without_the_polish(tmp_path):
+    """Such a run never polished: a search fine-tuning resumes it with tune_polish=0 only (with the
+    polish its rounds would differ); a run that does not fine-tune by search ignores the key."""
+    from uavswarm.algorithms.generalist.trainer import refuse_other_config
+
+    path = tmp_path / "checkpoint.pt"
+    tuning = config_from_dict(base_values(tune_map="paper-6x6-3uav", init="", tune_polish=1000))
+    saved = {k: v for k, v in dataclasses.asdict(tuning).items() if k != "tune_polish"}
+    with pytest.raises(UavswarmError, match="differs in tune_polish"):
+        refuse_other_config(saved, tuning, path)
+    refuse_other_config(saved, dataclasses.replace(tuning, tune_polish=0), path)
+    training = config_from_dict(base_values(tune_polish=1000))  # the DQN stage on random maps
+    refuse_other_config({k: v for k, v in dataclasses.asdict(training).items() if k != "tune_polish"}, training, path)
 
 
 def test_expert_iteration_imitates_the_searchs_best_flights_keeps_the_best_weights_and_resumes(tmp_path, checkpoint):

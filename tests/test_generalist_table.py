@@ -77,7 +77,7 @@ def test_large_map_lines_compare_every_planner_with_the_best_heuristic_and_optim
     )
     assert lines[large + 1] == (
         "  - with search and polish -5.0% below, no worse than optimal on 0 of 1; improve after 60 s 25.0% below, "
-        "on 1 of 1; mean ratio to the bound: with search 1.800, with search and polish 2.100, improve 1.500"
+        "on 1 of 1; mean ratio to the reference: with search 1.800, with search and polish 2.100, improve 1.500"
     )
 
 

@@ -507,7 +507,7 @@ def test_the_iterated_local_search_is_seeded_and_beats_the_local_optimum():
 def test_polish_improves_a_given_plan_and_keeps_it_when_nothing_is_shorter():
     from uavswarm.planners.flight import fly
     from uavswarm.planners.grid import Deadline
-    from uavswarm.planners.improve import polish
+    from uavswarm.planners.improve import polish, routes_of, walks_of
 
     layout = load_map("9x9", 2)  # optimum 62; boustrophedon flies 119
     grid = Grid(layout)
@@ -528,7 +528,9 @@ def test_polish_improves_a_given_plan_and_keeps_it_when_nothing_is_shorter():
     # flown along shortest paths (the cells another UAV covered first dropped), never longer
     late, details = polish(grid, walks, Deadline(0), kicks=50, seed=0)
     assert details["rounds"] == details["kicks"] == 0
-    assert fly(grid, late).total_actions <= 119 and fly(grid, late).covered
+    rerouted = walks_of(grid, routes_of(grid, walks))
+    assert fly(grid, rerouted).total_actions <= 119 and fly(grid, rerouted).covered
+    assert late == (rerouted if fly(grid, rerouted).total_actions < 119 else walks)
 
 
 def _walk(grid, actions, start):

@@ -124,7 +124,10 @@ def case_rows(items: list[Case], baselines: dict, policy: list[dict]) -> list[di
         found.update({p: flown.get((item.name, p)) for p in POLICY_PLANNERS})
         missing = [p for p, r in found.items() if r is None or r.get("total_actions") is None]
         if missing:
-            raise UavswarmError(f"{item.name}: no figures for {', '.join(missing)} (run the baselines and the policy)")
+            raise UavswarmError(
+                f"{item.name}: no figures for {', '.join(missing)} (run the baselines, "
+                f"--planners {','.join(BASELINE_PLANNERS)}, and the policy)"
+            )
         opt = found["optimal"]
         proven = bool(opt["optimal"])
         bound = int(opt["bound"])
@@ -188,7 +191,7 @@ def summary_lines(rows: list[dict]) -> list[str]:
         lines.append(
             f"  - with search and polish {gain('policy+polish')} below, no worse than optimal on "
             f"{beats('policy+polish')} of {len(large)}; improve after 60 s {gain('improve')} below, "
-            f"on {beats('improve')} of {len(large)}; mean ratio to the bound: with search "
+            f"on {beats('improve')} of {len(large)}; mean ratio to the reference: with search "
             f"{share(large, 'policy+search_ratio')}, with search and polish {share(large, 'policy+polish_ratio')}, "
             f"improve {share(large, 'improve_ratio')}"
         )

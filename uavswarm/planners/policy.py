@@ -22,11 +22,13 @@ in batches (:func:`search_batch`: fewer flights the larger the map, so that a ba
 seconds), flight ``i`` of a batch at temperature ``SEARCH_TEMPERATURES[i mod 8]``. Given the seed
 and ``K``, and a time limit that is not reached, the plan is the same on every run.
 
-With ``polish=K`` (``K > 0``) the search ends at :data:`POLISH_SHARE` of the time limit, and the
-rest goes to ``planner=improve``'s route local search started from the best flight
-(:func:`~uavswarm.planners.improve.polish`: cells moved between the UAVs' routes and each route
-reordered, to a local optimum, then up to ``K`` kicks, from the stream ``seed``; no exact stage); the plan is
-the better of the two by the objective, and ``details.polish`` says what the local search did. The
+With ``polish=K`` (``K > 0``) the search ends at :data:`POLISH_SHARE` of the time left when the
+planner starts (the weights loaded), and the rest goes to ``planner=improve``'s route local search
+started from the best flight (:func:`~uavswarm.planners.improve.polish`: cells moved between the
+UAVs' routes and each route reordered, to a local optimum, then up to ``K`` kicks, from the stream
+``seed``; no exact stage); the plan is the better of the two by the objective, and
+``details.polish`` says what the local search did
+(``details.fallback_moves`` and ``search_total_actions`` are then the search's best flight's). The
 learned policy then chooses where the local search starts, a classical method finishes the plan:
 ``policy + search + polish`` in the tables, beside ``planner=improve``, which starts from the
 heuristics' plans instead.

@@ -149,9 +149,13 @@ def evaluate_and_keep(run) -> None:
 def refuse_other_config(saved: dict, cfg: GeneralistConfig, path: Path) -> None:
     """One error line when the checkpoint at ``path`` was written by another configuration than
     ``cfg`` (the keys that change no result aside)."""
-    saved = {"tune_mode": "global", **saved}  # checkpoints from before the key: the one shared network
+    # checkpoints from before the keys: the one shared network, no polish
+    saved = {"tune_mode": "global", "tune_polish": 0, **saved}
     differ = [key for key, _, _ in config_differences(saved, asdict(cfg))]
-    differ = [k for k in differ if k not in ("progress", "checkpoint_every", "threads")]
+    ignored = {"progress", "checkpoint_every", "threads"}
+    if not (cfg.tune_map and cfg.tune_method == "search"):
+        ignored.add("tune_polish")  # only a search fine-tuning polishes
+    differ = [k for k in differ if k not in ignored]
     if differ:
         raise UavswarmError(
             f"{path} was written by another configuration (differs in {', '.join(differ)}); "
