@@ -79,8 +79,11 @@ def large():
 
 @pytest.mark.parametrize("planner", HEURISTICS)
 def test_heuristics_honour_the_time_limit_on_a_200x200_map(large, planner):
+    # each heuristic's first complete plan takes up to 0.9 s alone on the slowest host so far (2 s
+    # with the machine loaded twice over, where a 2 s limit failed boustrophedon); partition's
+    # whole run takes 5.3 s there, so the limit still stops it on such a host
     started = time.perf_counter()
-    plan = make_plan(large, planner, time_limit=2)
+    plan = make_plan(large, planner, time_limit=5)
     assert time.perf_counter() - started < GENEROUS
     assert plan.covered and plan.invalid_actions == 0
     assert plan.bound <= plan.total_actions
