@@ -202,6 +202,31 @@ def test_network_reads_any_window_batch():
     assert q.shape == (3, 2, 4)
 
 
+def test_the_forward_pass_is_the_modules_and_frozen_is_the_forward_pass():
+    """The functional forward pass (in-place ReLUs) gives the values and gradients of the
+    modules called in turn, bit for bit; the frozen scorer of a flight gives the forward pass's
+    values, for the shared network and for a network per UAV (rows of several UAVs mixed)."""
+    torch.manual_seed(0)
+    net = WindowQNet(5, 8, 32)
+    twin = WindowQNet(5, 8, 32)
+    twin.load_state_dict(net.state_dict())
+    observation, scalars = (torch.rand(6, N_PLANES, 11, 11) > 0.5).float(), torch.rand(6, 5)
+    q = net(observation, scalars)
+    expected = twin.head(torch.cat([twin.conv(observation), scalars], dim=-1))
+    assert torch.equal(q, expected)
+    q.square().sum().backward()
+    expected.square().sum().backward()
+    assert all(torch.equal(a.grad, b.grad) for a, b in zip(net.parameters(), twin.parameters(), strict=True))
+    with torch.no_grad():
+        assert torch.equal(net.frozen()(observation[:1], scalars[:1]), net(observation[:1], scalars[:1]))
+        local = LocalQNets.from_shared(net, 3)
+        for u, one in enumerate(local.nets):
+            one.head[2].bias.add_(u)
+        uav = torch.tensor([0, 2, 1, 2, 0, 1])
+        assert torch.equal(local.frozen()(observation, scalars, uav), local(observation, scalars, uav))
+        assert torch.equal(local(observation, scalars, uav)[1], local.nets[2](observation[1:2], scalars[1:2])[0])
+
+
 def trained(tmp_path: Path, **changes):
     from uavswarm.algorithms.generalist.trainer import GeneralistRun
 

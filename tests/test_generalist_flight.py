@@ -33,14 +33,17 @@ def maps():
     ]
 
 
-@pytest.mark.parametrize("layout", maps(), ids=lambda m: m.name)
-def test_every_observation_equals_the_environments(layout):
+@pytest.mark.parametrize(
+    "layout, radius", [(m, 5) for m in maps()] + [(m, 2) for m in maps()[2:4]], ids=lambda v: getattr(v, "name", v)
+)
+def test_every_observation_equals_the_environments(layout, radius):
     """Moves towards the nearest uncovered cell, random valid moves and now and then an invalid
     one, until the map is covered; after each, both give the same window, scalars, valid moves
-    and fallback move, value for value."""
-    env = TurnCoverageEnv(lambda k: layout, 1, layout.height, layout.width, len(layout.starts), radius=5)
+    and fallback move, value for value (also with a smaller window, whose clipping the fast
+    flight's pruned fields rely on)."""
+    env = TurnCoverageEnv(lambda k: layout, 1, layout.height, layout.width, len(layout.starts), radius=radius)
     td = env.reset()
-    fast = flight.WindowFlight(layout, 5)
+    fast = flight.WindowFlight(layout, radius)
     rng = random.Random(0)
     for _ in range(10 * layout.free_cells):
         window, scalars, valid = fast.observe()

@@ -66,8 +66,16 @@ class WindowFlight:
         self.templates = np.zeros((H * W, N_PLANES, inside.shape[1]), dtype=np.float32)
         self.templates[:, 4:6] = 1.0
         self.templates[:, 0] = self.win_on_free
-        self._windows: dict[int, tuple] = {}
-        self._near: np.ndarray | None = None
+        # every cell's queries, the cells whose distance fields its observation needs (free-cell
+        # indices, -1 for none): its window's, its four neighbours', its own, last
+        beside = np.clip(np.arange(H * W)[:, None] + self.offset, 0, H * W - 1)
+        neighbours = np.where(self.valid, self.index[beside], -1)
+        self.queries = np.concatenate(
+            [np.where(self.win_on_free, self.index[self.win_flat], -1), neighbours, self.index[:, None]], axis=1
+        )
+        self.has_query = self.queries >= 0
+        self.window_cells = self.win_on_free.sum(axis=1)
+        self._near: tuple[int, np.ndarray] | None = None
 
     def twin(self) -> WindowFlight:
         """Another flight of the same map, restarted, sharing this one's distance matrix and
@@ -75,15 +83,6 @@ class WindowFlight:
         other = copy.copy(self)
         other.restart()
         return other
-
-    def _window(self, here: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The window's free cells around ``here`` (a mask and their free-cell indices) and the
-        UAV's valid neighbours (cached: the map is fixed)."""
-        if here not in self._windows:
-            on_free = self.win_on_free[here]
-            neighbours = self.index[here + self.offset[self.valid[here]]]
-            self._windows[here] = (on_free, self.index[self.win_flat[here][on_free]], neighbours)
-        return self._windows[here]
 
     # ------------------------------------------------------------------ dynamics
     def restart(self) -> None:
@@ -131,37 +130,46 @@ class WindowFlight:
         """The first valid move along a shortest path to the nearest uncovered cell (the
         environment's ``shortest_moves()``); :meth:`observe` must have been called."""
         assert self._near is not None
-        return int(np.argmin(self._near))
+        here, lengths = self._near  # (observe leaves the neighbours' lengths, for the rare call)
+        near = np.full(N_MOVES, np.inf)
+        near[self.valid[here]] = lengths
+        return int(np.argmin(near))
 
     # ------------------------------------------------------------------ observation
-    def _field(self, rows: np.ndarray, sources: np.ndarray, d_self: np.ndarray, reach: int) -> np.ndarray:
-        """Path length from each query cell to the nearest of ``sources`` (free-cell indices),
-        given ``rows``, the queries' rows of the distance matrix (the window's cells, the acting
-        UAV's own last).
-
-        A source ``s`` nearest to a query ``x`` has ``|here, s| <= |here, x| + |x, s| <= 2 reach
-        + d``, where ``d`` is the UAV's own distance to the sources and ``reach`` the farthest
-        query from it, so the sources beyond are left out of the minimum."""
-        if sources.size == 0:
-            return np.full(rows.shape[0], FAR, dtype=np.int16)
-        to_sources = d_self[sources]
-        bound = int(to_sources.min()) + 2 * reach  # in Python: FAR + anything overflows int16
-        return rows[:, sources[to_sources <= bound]].min(axis=1)
-
-    def _target(
-        self, rows: np.ndarray, sources: np.ndarray, d_self: np.ndarray, d_others: np.ndarray, reach: int
+    def _fields(
+        self, queries: np.ndarray, sources: np.ndarray, d_self: np.ndarray, d_others: np.ndarray, reach: int
     ) -> np.ndarray:
-        """The environment's target field ``min |x, c| - SPREAD d_others(c)`` over the uncovered
-        ``sources``, float32 (exact: multiples of 1/8), on the queries of ``rows`` (see
-        :meth:`_field`; :data:`FAR` stands for the environment's unreachable, which enters the
-        observation only through clipped differences and the clamped scalar). As there, a source
-        best for a query lies within ``2 reach`` of the best value at the UAV's own cell."""
+        """On the cells ``queries`` (free-cell indices: the window's cells, the acting UAV's own
+        last), ``[2, queries]`` float32: the path length to the nearest of the uncovered
+        ``sources``, and the environment's target field ``min |x, c| - SPREAD d_others(c)``
+        over them (multiples of 1/8, exact). :data:`FAR` stands for the environment's
+        unreachable, which enters the observation only through clipped differences and the
+        clamped scalar.
+
+        Exact where the observation needs the value: at the UAV's own cell, and wherever the
+        field is at most ``r`` above it there (the window clips the differences to ``r``; the
+        UAV's neighbours are among those). A source ``s`` nearest to such a query ``x`` has
+        ``|here, s| <= |here, x| + |x, s| <= reach + d + r``, where ``d`` is the UAV's own
+        distance to the sources and ``reach`` the farthest query from it, and a source best
+        for ``x`` in the target field lies as near to the best value at the UAV's own cell. The
+        sources beyond both bounds are left out of both minima, which elsewhere may come out
+        higher (still above ``r`` past the UAV's own value, so the window is the same). Both are
+        taken over one gather of the matrix (its rows, then its columns: the fastest way NumPy
+        has; most of an observation's time)."""
+        fields = np.empty((2, queries.size), dtype=np.float32)
         if sources.size == 0:
-            return np.full(rows.shape[0], FAR, dtype=np.float32)
-        pull = (SPREAD * d_others[sources]).astype(np.float32)
-        at_self = d_self[sources] - pull
-        keep = at_self <= float(at_self.min()) + 2 * reach
-        return (rows[:, sources[keep]] - pull[keep]).min(axis=1)
+            fields.fill(FAR)
+            return fields
+        to_sources = d_self[sources]
+        pull = d_others[sources] * np.float32(SPREAD)  # float32, exact
+        at_self = to_sources - pull
+        # the bounds in Python integers and floats: FAR + anything overflows int16
+        slack = reach + self.r
+        near = (to_sources <= int(to_sources.min()) + slack) | (at_self <= float(at_self.min()) + slack)
+        lengths = self.dist.take(queries, axis=0).take(sources[near], axis=1)
+        fields[0] = lengths.min(axis=1)
+        fields[1] = (lengths - pull[near]).min(axis=1)
+        return fields
 
     def observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The acting UAV's window ``[7, K, K]``, scalars ``[5]`` and valid moves ``[4]``."""
@@ -174,46 +182,46 @@ class WindowFlight:
         mine = d_self <= d_others
         uncovered = np.flatnonzero(self.uncovered)
 
-        on_free, targets, neighbours = self._window(here)
-        nt = targets.size
+        on_free, nt = self.win_on_free[here], self.window_cells[here]
+        queries = self.queries[here][self.has_query[here]]
+        targets = queries[:nt]
         reach = int(d_self[targets].max())  # the window's neighbours and the UAV's own cell are among them
-        rows = self.dist[np.concatenate([targets, neighbours, [me]])]
-        d_unc = self._field(rows, uncovered, d_self, reach).astype(np.float32)
-        target = self._target(rows, uncovered, d_self, d_others, reach)
-        d_unc_here, target_here = d_unc[-1], target[-1]
-        near = np.full(N_MOVES, np.inf)
-        near[self.valid[here]] = d_unc[nt:-1]
-        self._near = near
+        fields = self._fields(queries, uncovered, d_self, d_others, reach)
+        d_unc_here, target_here = fields[:, -1].tolist()
+        self._near = (here, fields[0, nt:-1])
 
+        # planes 1-6 on the window's free cells, in one block: uncovered, the other UAVs (added
+        # below), mine, and the three relative distances, clipped to the radius
+        block = np.empty((6, nt), dtype=np.float32)
+        block[0] = self.uncovered[targets]
+        block[1] = 0.0
+        block[2] = mine[targets]
+        np.subtract(fields[:, :nt], fields[:, -1:], out=block[3:5])
+        np.subtract(d_others[targets], d_self[targets], out=block[5], casting="unsafe")
+        relative, rf = block[3:], np.float32(r)
+        np.divide(np.minimum(np.maximum(relative, -rf, out=relative), rf, out=relative), rf, out=relative)
         planes = self.templates[here].copy()
-        planes[1, on_free] = self.uncovered[targets]
+        planes[1:, on_free] = block
         hr, hc = divmod(here, W)
         for cell in others.tolist():  # plane 2: the other UAVs in the window
             dr, dc = cell // W - hr, cell % W - hc
             if abs(dr) <= r and abs(dc) <= r:
                 planes[2, (dr + r) * (2 * r + 1) + dc + r] += 1.0
-        planes[3, on_free] = mine[targets]
-        relative = np.empty((3, nt), dtype=np.float32)
-        np.subtract(d_unc[:nt], d_unc_here, out=relative[0])
-        np.subtract(target[:nt], target_here, out=relative[1])
-        np.subtract(d_others[targets], d_self[targets], out=relative[2], casting="unsafe")
-        rf = np.float32(r)
-        np.minimum(np.maximum(relative, -rf, out=relative), rf, out=relative)
-        planes[4:7, on_free] = relative / rf
 
-        # the environment's scalars, in float32: both sides of each division are
-        # float32-exact integers, so float32 division gives the same value
+        # the environment's scalars, float32 divisions of float32-exact integers: a division in
+        # float64 rounded to float32 gives the same value (53 >= 2 * 24 + 2 bits)
         n_unc = uncovered.size
+        unreached = d_unc_here >= FAR
         scalars = np.array(
             [
-                min(0.0 if d_unc_here >= FAR else d_unc_here, 64.0),
-                0.0 if d_unc_here >= FAR else max(target_here - d_unc_here, -64.0),
-                n_unc,
-                int(mine[uncovered].sum()),
-                n,
+                (0.0 if unreached else min(d_unc_here, 64.0)) / 16.0,
+                (0.0 if unreached else max(target_here - d_unc_here, -64.0)) / 16.0,
+                n_unc / self.free_cells,
+                np.count_nonzero(mine & self.uncovered) / max(n_unc, 1),
+                n / 8.0,
             ],
             dtype=np.float32,
-        ) / np.array([16.0, 16.0, self.free_cells, max(n_unc, 1), 8.0], dtype=np.float32)
+        )
         return planes.reshape(N_PLANES, 2 * r + 1, 2 * r + 1), scalars, self.valid[here]
 
 
@@ -284,6 +292,9 @@ def fly_many(
             results[k] = (actions[k], fallback[k])
     flying = [k for k in range(len(flights)) if flights[k].left and not hopeless(k)]
     phase = 0
+    # the weights do not change during the flights (a network without frozen(), any module that
+    # gives Q-values, is called as it is)
+    score = net.frozen() if hasattr(net, "frozen") else net
     with torch.inference_mode():
         while flying:
             if deadline is not None and deadline():
@@ -298,10 +309,15 @@ def fly_many(
                 if not acting:
                     continue
             seen = [flights[k].observe() for k in acting]
-            windows = torch.from_numpy(np.stack([w for w, _, _ in seen]))
-            scalars = torch.from_numpy(np.stack([s for _, s, _ in seen]))
-            valid = np.stack([v for _, _, v in seen])
-            q = np.where(valid, net(windows, scalars, uav).numpy(), -np.inf).astype(np.float32)
+            if len(seen) == 1:  # a greedy plan's one flight, whose every action counts: views, no copies
+                window, scalar, valid = seen[0]
+                windows, scalars, valid = torch.from_numpy(window[None]), torch.from_numpy(scalar[None]), valid[None]
+            else:
+                windows = torch.from_numpy(np.stack([w for w, _, _ in seen]))
+                scalars = torch.from_numpy(np.stack([s for _, s, _ in seen]))
+                valid = np.stack([v for _, _, v in seen])
+            q = score(windows, scalars, uav).numpy()
+            q[~valid] = -np.inf
             chosen = q.argmax(axis=1)  # the first best, as torch's argmax
             hot = [j for j, k in enumerate(acting) if temperatures[k] > 0]
             if hot:

@@ -9,11 +9,32 @@ such network per UAV of one swarm (fine-tuning's ``tune_mode=local``).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import torch
 from torch import nn
 from torch.nn import functional
 
 from uavswarm.task.turns import N_MOVES, N_PLANES, N_SCALARS
+
+Scorer = Callable[[torch.Tensor, torch.Tensor, "torch.Tensor | None"], torch.Tensor]
+
+
+def q_values(weights: tuple[torch.Tensor, ...], observation: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
+    """:class:`WindowQNet`'s forward pass with its ``weights`` (:meth:`WindowQNet.weights`).
+
+    The layers' functional forms, the same operations as calling the modules (the ReLUs in
+    place, on fresh outputs), at about half the per-call cost: the Python around the kernels is
+    most of a one-window forward pass (each action of a plan's greedy flight)."""
+    w1, b1, w2, b2, w3, b3, l1, c1, l2, c2 = weights
+    lead = observation.shape[:-3]
+    x = observation if observation.dim() == 4 else observation.reshape(-1, *observation.shape[-3:])
+    x = functional.conv2d(x, w1, b1, padding=1).relu_()
+    x = functional.conv2d(x, w2, b2, padding=1).relu_()
+    x = functional.conv2d(x, w3, b3, stride=2).relu_().flatten(1)
+    x = torch.cat([x, scalars if scalars.dim() == 2 else scalars.reshape(-1, scalars.shape[-1])], dim=-1)
+    q = functional.linear(functional.linear(x, l1, c1).relu_(), l2, c2)
+    return q if len(lead) == 1 else q.reshape(*lead, N_MOVES)
 
 
 class WindowQNet(nn.Module):
@@ -49,17 +70,17 @@ class WindowQNet(nn.Module):
         self, observation: torch.Tensor, scalars: torch.Tensor, uav: torch.Tensor | None = None
     ) -> torch.Tensor:
         """Q-values ``[..., 4]``; ``uav`` (which UAV acts) is ignored: every UAV shares these weights."""
-        # the layers' functional forms: the same operations as calling the modules, at half the
-        # per-call cost, which is most of a one-window forward pass (a plan's greedy flight)
-        c1, c2, c3, h1, h2 = self.layers
-        lead = observation.shape[:-3]
-        x = observation.reshape(-1, *observation.shape[-3:])
-        x = torch.relu(functional.conv2d(x, c1.weight, c1.bias, padding=1))
-        x = torch.relu(functional.conv2d(x, c2.weight, c2.bias, padding=1))
-        x = torch.relu(functional.conv2d(x, c3.weight, c3.bias, stride=2)).flatten(1)
-        x = torch.cat([x, scalars.reshape(-1, scalars.shape[-1])], dim=-1)
-        q = functional.linear(torch.relu(functional.linear(x, h1.weight, h1.bias)), h2.weight, h2.bias)
-        return q.reshape(*lead, N_MOVES)
+        return q_values(self.weights(), observation, scalars)
+
+    def weights(self) -> tuple[torch.Tensor, ...]:
+        """The layers' weights and biases, in :func:`q_values`'s order."""
+        return tuple(t for layer in self.layers for t in (layer.weight, layer.bias))
+
+    def frozen(self) -> Scorer:
+        """:meth:`forward` with the weights read now, for many calls while they stay as they are
+        (a flight): reading them through the modules is a third of a one-window call."""
+        weights = self.weights()
+        return lambda observation, scalars, uav=None: q_values(weights, observation, scalars)
 
     def settings(self) -> dict:
         """The constructor's arguments, saved beside the weights."""
@@ -96,6 +117,16 @@ class LocalQNets(nn.Module):
         self, observation: torch.Tensor, scalars: torch.Tensor, uav: torch.Tensor | None = None
     ) -> torch.Tensor:
         """Q-values ``[B, 4]`` of a batch ``[B, ...]``, each row by its UAV's network."""
+        return self._score(self.nets, observation, scalars, uav)
+
+    def frozen(self) -> Scorer:
+        """:meth:`forward` with every UAV's weights read now (see :meth:`WindowQNet.frozen`)."""
+        scorers = [net.frozen() for net in self.nets]
+        return lambda observation, scalars, uav=None: self._score(scorers, observation, scalars, uav)
+
+    def _score(
+        self, scorers: Sequence[Scorer], observation: torch.Tensor, scalars: torch.Tensor, uav: torch.Tensor | None
+    ) -> torch.Tensor:
         if uav is None:
             raise ValueError("LocalQNets scores a batch only with the acting UAV of every row")
         uav = uav.reshape(-1)
@@ -103,11 +134,11 @@ class LocalQNets(nn.Module):
             raise ValueError(f"acting UAVs must lie in 0..{self.uavs - 1}, got {uav.tolist()}")
         first = int(uav[0])
         if bool((uav == first).all()):  # one UAV's moves (as every flight asks)
-            return self.nets[first](observation, scalars)
+            return scorers[first](observation, scalars, None)
         q = observation.new_empty(uav.numel(), N_MOVES)
         for u in uav.unique().tolist():
             rows = uav == u
-            q[rows] = self.nets[u](observation[rows], scalars[rows])
+            q[rows] = scorers[u](observation[rows], scalars[rows], None)
         return q
 
     def settings(self) -> dict:
