@@ -514,3 +514,26 @@ def test_the_endgame_stops_after_its_nodes_and_gives_the_same_flight_every_time(
     flown = replay(layout, [best.actions[i::2] for i in range(2)])
     assert flown.covered and flown.total_actions == best.total_actions <= greedy.total_actions
     assert best.fallback_moves == flight.fly_prefix(window, best.actions, stall)
+
+
+def test_a_flight_leaves_the_networks_output_as_it_was():
+    """The flight masks the invalid moves in its own copy of the Q-values: a network that returns
+    a view of a tensor it keeps (as this one does) keeps it unchanged, and every flight side by
+    side reads the same values."""
+
+    class Kept(torch.nn.Module):
+        per_uav, radius = False, 5
+
+        def __init__(self):
+            super().__init__()
+            self.q = torch.tensor([[0.0, 1.0, 2.0, 3.0]])
+
+        def forward(self, observation, scalars, uav=None):
+            return self.q.expand(observation.shape[0], 4)
+
+    net, layout = Kept(), load_map("8x8", 2)
+    window = flight.WindowFlight(layout, 5)
+    stall, budget = flight_budget(layout)
+    flown = flight.fly_many(net, [window, window.twin()], stall, budget, [0.0, 0.0])
+    assert torch.equal(net.q, torch.tensor([[0.0, 1.0, 2.0, 3.0]]))
+    assert flown[0] == flown[1] == flight.fly(net, window.twin(), stall, budget)

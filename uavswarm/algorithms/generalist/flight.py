@@ -6,8 +6,9 @@ through a TensorDict step. A single flight needs none of that: the network reads
 ``(2r+1) x (2r+1)`` window around the acting UAV and five scalars. :class:`WindowFlight`
 takes the all-pairs path lengths of the map's free cells, computed once per map
 (:func:`~uavswarm.algorithms.generalist.paths.distances`), then per action the distance fields on
-the window's cells alone as minima over rows of that matrix, in NumPy. Its observations are the
-environment's, value for value (float32, same operations; ``tests/test_generalist_flight.py``
+the window's cells alone, in NumPy, as minima over one gather of that matrix (the sources that
+cannot change the clipped window left out). Its observations are the environment's, value for
+value (float32, the same values by exact arithmetic; ``tests/test_generalist_flight.py``
 compares them at every step), so a greedy flight is the environment's, action for action.
 
 The matrix holds ``free_cells**2`` int16 entries; maps above :data:`MAX_FREE_CELLS` free cells
@@ -316,7 +317,7 @@ def fly_many(
                 windows = torch.from_numpy(np.stack([w for w, _, _ in seen]))
                 scalars = torch.from_numpy(np.stack([s for _, s, _ in seen]))
                 valid = np.stack([v for _, _, v in seen])
-            q = score(windows, scalars, uav).numpy()
+            q = score(windows, scalars, uav).numpy().astype(np.float32)  # a copy: not the network's memory
             q[~valid] = -np.inf
             chosen = q.argmax(axis=1)  # the first best, as torch's argmax
             hot = [j for j, k in enumerate(acting) if temperatures[k] > 0]
