@@ -53,12 +53,8 @@ def tuned_row(case: dict, mode: str, summary: Path, table: Path) -> dict:
             "kept_seconds": kept,
             "seconds": float(run["seconds"]),
         }
-    except (
-        ValueError,
-        KeyError,
-        TypeError,
-        AttributeError,
-    ) as error:  # bad JSON, or no round (min): ValueError
+    # bad JSON (JSONDecodeError) and a history without rounds (min of nothing) are ValueErrors
+    except (ValueError, KeyError, TypeError, AttributeError) as error:
         raise UavswarmError(f"{summary} or {table}: unreadable figures for {case['case']} ({error})") from None
 
 
