@@ -32,6 +32,8 @@ def test_rows_take_the_proven_optimum_or_the_bound_as_reference():
         (item.name, "greedy"): baseline(24, 12, 20, False),
         (item.name, "partition"): baseline(30, 15, 20, False),
         (item.name, "boustrophedon"): baseline(37, 19, 20, False),
+        (item.name, "stc"): baseline(26, 13, 20, False),
+        (item.name, "darp"): baseline(23, 12, 20, False),
         (item.name, "improve"): baseline(22, 11, 22, True),
     }
     policy = [
@@ -44,6 +46,9 @@ def test_rows_take_the_proven_optimum_or_the_bound_as_reference():
     assert row["policy_ratio"] == pytest.approx(26 / 22) and row["policy+search_cycles"] == 13
     assert row["policy+polish_ratio"] == pytest.approx(24 / 22) and row["improve_total"] == 22
     assert row["fallback_moves"] == 2 and row["flights"] == 33
+    # the best classical planner of the case: darp's 23, below the three heuristics' best (greedy, 24)
+    assert row["classical_best"] == "darp" and row["classical_total"] == 23
+    assert row["classical_ratio"] == pytest.approx(23 / 22)
     lines = summary_lines([row])
     assert lines[-1] == (
         "  - at most 1.10 times the optimum: greedy policy 0, with search 0, with search and polish 1 of 1 "
@@ -56,6 +61,7 @@ def test_rows_take_the_proven_optimum_or_the_bound_as_reference():
     lines = summary_lines([row])
     assert lines[0] == "- zero-shot greedy flights with 0 fallback moves: 0 of 1 cases"
     assert "paper cases (1): mean ratio to the optimum, greedy policy 1.300" in lines[-2]
+    assert lines[-2].endswith(f"the best classical planner of each case {23 / 20:.3f}")
 
 
 def test_large_map_lines_compare_every_planner_with_the_best_heuristic_and_optimal():
@@ -63,7 +69,7 @@ def test_large_map_lines_compare_every_planner_with_the_best_heuristic_and_optim
     baselines = {
         (item.name, p): {**baseline(total, 30, 100, False), "height": 12, "width": 12}
         for p, total in (("optimal", 200), ("greedy", 250), ("partition", 200), ("boustrophedon", 300),
-                         ("improve", 150))
+                         ("stc", 180), ("darp", 260), ("improve", 150))
     }  # fmt: skip
     policy = [
         {"case": item.name, "planner": p, **figures(total, 30, fallback_moves=0, flights=1)}
@@ -78,6 +84,12 @@ def test_large_map_lines_compare_every_planner_with_the_best_heuristic_and_optim
     assert lines[large + 1] == (
         "  - with search and polish -5.0% below, no worse than optimal on 0 of 1; improve after 60 s 25.0% below, "
         "on 1 of 1; mean ratio to the reference: with search 1.800, with search and polish 2.100, improve 1.500"
+    )
+    # against the best of all five classical planners (stc's 180): the search only ties it
+    assert lines[large + 2] == (
+        "  - below the best classical planner of each map (of greedy, partition, boustrophedon, stc, darp): "
+        "greedy policy -5.6% on average, fewer actions on 0 of 1; with search 0.0%, on 0; with search and polish "
+        "-16.7%, on 0"
     )
 
 

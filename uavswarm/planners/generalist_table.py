@@ -36,8 +36,10 @@ POLICY_COLUMNS = (
     *("case", "split", "height", "width", "free_cells", "uavs", "planner"),
     *("total_actions", "cycles", "sum_path_lengths", "fallback_moves", "flights", "seconds", "seed"),
 )
-HEURISTICS = ("greedy", "partition", "boustrophedon")
-BASELINE_PLANNERS = ("optimal", *HEURISTICS, "improve")  # from the baselines file, 60 s each
+HEURISTICS = ("greedy", "partition", "boustrophedon")  # the generalist issue's "three heuristics"
+# every constructive classical planner: the three, spanning-tree coverage and DARP+STC
+CLASSICAL_PLANNERS = (*HEURISTICS, "stc", "darp")
+BASELINE_PLANNERS = ("optimal", *CLASSICAL_PLANNERS, "improve")  # from the baselines file, 60 s each
 POLICY_PLANNERS = ("policy", "policy+search", "policy+polish")
 PLANNERS = (*BASELINE_PLANNERS, *POLICY_PLANNERS)
 POLISH_KICKS = 1000  # policy+polish: planner.polish, planner=improve's default kicks
@@ -146,6 +148,10 @@ def case_rows(items: list[Case], baselines: dict, policy: list[dict]) -> list[di
             "search_fallback_moves": int(found["policy+search"]["fallback_moves"]),
             "flights": int(found["policy+search"]["flights"]),
         }
+        best = min(CLASSICAL_PLANNERS, key=lambda p: int(found[p]["total_actions"]))  # the first of equals
+        row["classical_best"] = best
+        row["classical_total"] = int(found[best]["total_actions"])
+        row["classical_ratio"] = row["classical_total"] / row["reference"]
         for planner, r in found.items():
             row[f"{planner}_total"] = int(r["total_actions"])
             row[f"{planner}_cycles"] = int(r["cycles"])
@@ -171,14 +177,18 @@ def summary_lines(rows: list[dict]) -> list[str]:
     )
     lines.append(
         f"  - with search and polish {share(small, 'policy+polish_ratio')}; improve after 60 s "
-        f"{share(small, 'improve_ratio')}"
+        f"{share(small, 'improve_ratio')}; the best classical planner of each map (of "
+        f"{', '.join(CLASSICAL_PLANNERS)}) {share(small, 'classical_ratio')}"
     )
     large = [r for r in rows if r["split"] == "test" and r["cells"] >= 144]
     if large:
 
-        def gain(planner: str) -> str:
-            below = [1 - r[f"{planner}_total"] / min(r[f"{h}_total"] for h in HEURISTICS) for r in large]
+        def gain(planner: str, yardsticks: tuple[str, ...] = HEURISTICS) -> str:
+            below = [1 - r[f"{planner}_total"] / min(r[f"{h}_total"] for h in yardsticks) for r in large]
             return f"{100 * mean(below):.1f}%"
+
+        def fewer(planner: str) -> int:
+            return sum(r[f"{planner}_total"] < r["classical_total"] for r in large)
 
         def beats(planner: str) -> int:
             return sum(r[f"{planner}_total"] <= r["optimal_total"] for r in large)
@@ -195,6 +205,12 @@ def summary_lines(rows: list[dict]) -> list[str]:
             f"{share(large, 'policy+search_ratio')}, with search and polish {share(large, 'policy+polish_ratio')}, "
             f"improve {share(large, 'improve_ratio')}"
         )
+        lines.append(
+            f"  - below the best classical planner of each map (of {', '.join(CLASSICAL_PLANNERS)}): greedy policy "
+            f"{gain('policy', CLASSICAL_PLANNERS)} on average, fewer actions on {fewer('policy')} of {len(large)}; "
+            f"with search {gain('policy+search', CLASSICAL_PLANNERS)}, on {fewer('policy+search')}; with search and "
+            f"polish {gain('policy+polish', CLASSICAL_PLANNERS)}, on {fewer('policy+polish')}"
+        )
     paper = [r for r in rows if r["split"] == "paper"]
 
     def within(planner: str) -> int:
@@ -203,7 +219,8 @@ def summary_lines(rows: list[dict]) -> list[str]:
     lines.append(
         f"- paper cases ({len(paper)}): mean ratio to the optimum, greedy policy {share(paper, 'policy_ratio')} "
         f"(target 1.10), with search {share(paper, 'policy+search_ratio')}; worst greedy "
-        f"{max((r['policy_ratio'] for r in paper), default=float('nan')):.3f}"
+        f"{max((r['policy_ratio'] for r in paper), default=float('nan')):.3f}; the best classical planner of "
+        f"each case {share(paper, 'classical_ratio')}"
     )
     lines.append(
         f"  - at most 1.10 times the optimum: greedy policy {within('policy')}, with search "
@@ -222,7 +239,7 @@ def markdown(rows: list[dict], checkpoint: str, search_seconds: float, rollouts:
     """The table as markdown, with its summary."""
     head = (
         "| case | size | UAVs | free | optimum (or bound) | optimal 60 s | greedy | partition | boustrophedon "
-        "| improve 60 s | policy | policy + search | policy + search + polish | policy fallback "
+        "| stc | darp | improve 60 s | policy | policy + search | policy + search + polish | policy fallback "
         "| seconds: optimal / policy / search / polish |"
     )
     lines = [
