@@ -53,3 +53,29 @@ def test_the_markdown_table_shows_each_row_and_a_refusal_in_one_cell():
         f"| 16x16 | 3 | {row['free_cells']} | stc | {row['total_actions']} ({row['bound_total']}, {gap:.1f}%) |"
     )
     assert lines[3] == "| 64x64 | 16 | 3686 | optimal | refused: model too large for CP-SAT | | | |"
+
+
+def test_the_policy_rows_are_its_plans_and_a_map_past_the_flight_limit_is_not_run(monkeypatch):
+    from uavswarm.algorithms.generalist import flight
+    from uavswarm.planners import scale
+
+    row = one_plan(16, 3, "policy", 10.0)
+    plan = make_plan(scale_map(16, 3), "policy")  # the greedy flight: the same plan whatever the clock
+    assert (row["planner"], row["error"]) == ("policy", "")
+    assert (row["total_actions"], row["cycles"], row["bound_total"]) == (plan.total_actions, plan.cycles, plan.bound)
+    assert "policy+polish" in scale.PLANNERS and scale.POLICY_PLANNERS["policy+polish"]["polish"] > 0
+    monkeypatch.setattr(flight, "MAX_FREE_CELLS", plan.map.free_cells - 1)
+    skipped = one_plan(16, 3, "policy+polish", 10.0)
+    assert skipped["error"].startswith("not run: above") and "total_actions" not in skipped
+
+
+def test_a_classical_planners_process_does_not_load_torch():
+    """Each row's peak memory is its planner's: the policy's imports stay out of the others' processes."""
+    code = (
+        "import json, sys; from uavswarm.planners.scale import one_plan; one_plan(16, 3, 'stc', 10.0); "
+        "print(json.dumps(sorted(m for m in ('torch', 'torchrl') if m in sys.modules)))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60, check=True
+    )
+    assert json.loads(done.stdout) == []

@@ -1,11 +1,15 @@
 """The planners at field scale: ``python -m uavswarm.bench scale [--time-limit S] [--out DIR]``.
 
 Generated maps (:mod:`uavswarm.task.generator`: 10% obstacles, blocks, one start per UAV) from
-16x16 with 3 UAVs to 256x256 with 100 UAVs; every classical planner and ``improve`` on each, each plan in a
-fresh process (so that its peak memory is its own), with the time limit. Per size and planner it
-prints and writes (``scale.csv``, ``scale.md`` and ``scale.png`` in ``--out``, default ``docs/planners/``):
-total actions, makespan (cycles), the proven lower bounds of both, the gaps to them
-(``value / bound - 1``: how far above the optimum the plan may be), seconds and peak memory.
+16x16 with 3 UAVs to 256x256 with 100 UAVs; every classical planner and ``improve`` on each, and the
+generalist policy (``policy``: its greedy flight; ``policy+polish``: its search and the route local
+search from its best flight, in the time limit) where the map flies without the environment
+(:data:`~uavswarm.algorithms.generalist.flight.MAX_FREE_CELLS`); each plan in a fresh process (so
+that its peak memory is its own), with the time limit, the policy's weights loaded before its clock
+starts. Per size and planner it prints and writes (``scale.csv``, ``scale.md`` and ``scale.png`` in
+``--out``, default ``docs/planners/``): total actions, makespan (cycles), the proven lower bounds of
+both, the gaps to them (``value / bound - 1``: how far above the optimum the plan may be), seconds
+and peak memory.
 ``optimal`` runs only where its model fits (:data:`uavswarm.planners.optimal.MAX_MODEL_BOOLEANS`).
 """
 
@@ -27,7 +31,10 @@ from uavswarm.planners.grid import Grid
 from uavswarm.task.generator import MapSpec, generate_map
 
 SIZES = ((16, 3), (32, 8), (64, 16), (128, 32), (256, 100))
-PLANNERS = (*CLASSICAL, "stc", "darp", "improve")
+# the learned planner beside them: the generalist's greedy flight, and its search with the polish
+# (planner.polish, the generalist table's kicks) in the time limit; planner options per name
+POLICY_PLANNERS = {"policy": {}, "policy+polish": {"rollouts": 100_000, "polish": 1000}}
+PLANNERS = (*CLASSICAL, "stc", "darp", "improve", *POLICY_PLANNERS)
 COLUMNS = (
     *("size", "uavs", "free_cells", "planner", "total_actions", "bound_total", "gap_total"),
     *("cycles", "bound_makespan", "gap_makespan", "seconds", "peak_mib", "error"),
@@ -53,9 +60,24 @@ def one_plan(size: int, uavs: int, planner: str, time_limit: float) -> dict:
     """Plan one case in this process; the row of :data:`COLUMNS` (peak memory of this process)."""
     layout = scale_map(size, uavs)
     row = {"size": f"{size}x{size}", "uavs": uavs, "free_cells": layout.free_cells, "planner": planner}
+    options = POLICY_PLANNERS.get(planner)
+    if options is not None:
+        # imported here: torch would add its few hundred MiB to every classical planner's peak
+        from uavswarm.algorithms.generalist.flight import MAX_FREE_CELLS
+
+        if layout.free_cells > MAX_FREE_CELLS:
+            # TurnCoverageEnv's whole-map searches at every action: 306 s for the greedy flight of
+            # 128x128 with 32 UAVs, about half an hour for 256x256 with 100 (measured apart)
+            return {**row, "error": f"not run: above {MAX_FREE_CELLS} free cells the policy flies in the environment"}
+        from uavswarm.planners.policy import SHIPPED_CHECKPOINT, network
+
+        network(str(SHIPPED_CHECKPOINT))  # loaded before the clock starts, as the generalist table does
     started = time.perf_counter()
     try:
-        plan = make_plan(layout, planner, time_limit=time_limit)
+        if options is None:
+            plan = make_plan(layout, planner, time_limit=time_limit)
+        else:
+            plan = make_plan(layout, "policy", time_limit=time_limit, **options)
     except UavswarmError as error:
         return {**row, "error": " ".join(str(error).split())}
     makespan_bound = Bounds(Grid(layout)).lower_bound("makespan")
