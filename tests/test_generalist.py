@@ -327,6 +327,32 @@ def test_policy_planner_plan_replays_and_search_is_seeded(checkpoint):
         assert planned.actions == [best.actions[i::2] for i in range(2)]
 
 
+def test_the_policy_planner_flies_on_one_thread_and_restores_torchs(checkpoint, monkeypatch):
+    """Beside another busy process, torch's threads waiting on each other made a greedy plan fifty
+    times slower: the planner scores every window on one thread, and leaves torch as it found it."""
+    from uavswarm.planners import policy as planner
+
+    net = load_weights(checkpoint)[0]
+    seen = []
+
+    class Counting(torch.nn.Module):  # the network as it is, noting torch's threads at each call
+        per_uav, radius = False, net.radius
+
+        def forward(self, observation, scalars, uav=None):
+            seen.append(torch.get_num_threads())
+            return net(observation, scalars)
+
+    monkeypatch.setattr(planner, "network", lambda path: Counting())
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        plan = make_plan(load_map("7x7", 2), "policy", checkpoint=str(checkpoint), rollouts=4, seed=1)
+        assert plan.covered and seen and set(seen) == {1}
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+
+
 def test_polish_is_the_route_local_search_from_the_searchs_best_flight(checkpoint):
     from uavswarm.planners.flight import fly
     from uavswarm.planners.grid import Deadline, Grid
