@@ -76,6 +76,22 @@ def test_all_pairs_equals_bfs_and_marks_what_no_path_joins():
     assert (dist == dist.T).all()
 
 
+def test_all_pairs_in_blocks_of_sources_is_the_whole_search(monkeypatch):
+    """The matrix comes from blocks of searches (its float64 peak bounded): whatever the block, the
+    same matrix as one search from every cell, unreachable pairs included."""
+    from scipy.sparse.csgraph import shortest_path
+
+    for layout in (TWO_ROOMS, generate_map(MapSpec(16, 24, 0.24, "walls", "corner", 6, seed=5))):
+        free = paths.free_mask(layout.grid)
+        whole = shortest_path(paths.free_graph(free)[0], directed=False, unweighted=True)
+        whole[~np.isfinite(whole)] = paths.FAR
+        cells = whole.shape[0]
+        for entries in (1, 7 * cells, 10**9):  # one source a block, seven (the last one short), all
+            monkeypatch.setattr(paths, "SOURCES_PER_BLOCK", entries)
+            dist, _ = paths.all_pairs(free)
+            assert dist.dtype == np.int16 and (dist == whole.astype(np.int16)).all()
+
+
 # a corridor that winds over the map: its ends lie 30 steps apart, farther than height + width
 SNAKE = make_map(
     "snake", [".......", "######.", ".......", ".######", ".......", "######.", "......."], 2, [[0, 0], [0, 0]]

@@ -7,7 +7,7 @@
 name: policy
 checkpoint: ""  # a generalist.pt; "" = the shipped weights, uavswarm/data/generalist.pt
 rollouts: 0     # the search: this many more flights drawn from the softmax of the Q-values (temperatures 0.05-1.5), best kept; stops at time_limit
-                # (up to 4,096 free cells eight fly side by side, in turn drawn whole, the best one's end redrawn,
+                # (up to 16,384 free cells eight fly side by side, in turn drawn whole, the best one's end redrawn,
                 # or the best one with one move changed and the rest greedy: policy.search_alone; a flight that
                 # can no longer beat the best by a lower bound is given up, and a best flight at the bound ends the search)
 seed: 0         # the search's random stream

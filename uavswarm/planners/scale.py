@@ -66,9 +66,9 @@ def one_plan(size: int, uavs: int, planner: str, time_limit: float) -> dict:
         from uavswarm.algorithms.generalist.flight import MAX_FREE_CELLS
 
         if layout.free_cells > MAX_FREE_CELLS:
-            # TurnCoverageEnv's whole-map searches at every action: 306 s for the greedy flight of
-            # 128x128 with 32 UAVs, about half an hour for 256x256 with 100 (measured apart)
-            return {**row, "error": f"not run: above {MAX_FREE_CELLS} free cells the policy flies in the environment"}
+            # TurnCoverageEnv's whole-map searches at every action: the greedy flight of 128x128 with
+            # 32 UAVs took 306 s there, 45 s without it; 256x256 with 100 has four times the cells
+            return {**row, "error": f"not run: above {MAX_FREE_CELLS:,} free cells the policy flies in the environment"}
         from uavswarm.planners.policy import SHIPPED_CHECKPOINT, network
 
         network(str(SHIPPED_CHECKPOINT))  # loaded before the clock starts, as the generalist table does

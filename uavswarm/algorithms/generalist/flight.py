@@ -12,7 +12,7 @@ value (float32, the same values by exact arithmetic; ``tests/test_generalist_fli
 compares them at every step), so a greedy flight is the environment's, action for action.
 
 The matrix holds ``free_cells**2`` int16 entries; maps above :data:`MAX_FREE_CELLS` free cells
-(32 MiB) fly in the environment instead.
+(512 MiB) fly in the environment instead.
 """
 
 from __future__ import annotations
@@ -27,7 +27,10 @@ from uavswarm.algorithms.generalist.paths import FAR, distances
 from uavswarm.task.maps import MOVES, Map
 from uavswarm.task.turns import N_MOVES, N_PLANES, SPREAD
 
-MAX_FREE_CELLS = 4096  # larger maps fly in the environment: their matrix would pass 32 MiB
+# larger maps fly in the environment: their matrix would pass 512 MiB. The environment is slower
+# (TurnCoverageEnv's whole-map searches at every action): the greedy flight of the scale
+# benchmark's 128x128 map with 32 UAVs, 14,746 free cells, took 306 s there and 48 s here
+MAX_FREE_CELLS = 16384
 
 
 class WindowFlight:

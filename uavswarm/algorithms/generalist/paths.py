@@ -22,7 +22,8 @@ from uavswarm.task.maps import Map
 # test for it, and a path on a map of at most flight.MAX_FREE_CELLS cells is shorter than
 # FAR - radius, so FAR gives the same observation.
 FAR = 32767
-EXACT_DIAMETER_CELLS = 4096  # above this many free cells diameter() is a bound (flight.MAX_FREE_CELLS too)
+EXACT_DIAMETER_CELLS = 4096  # above this many free cells diameter() is a bound (the fallback's stall)
+SOURCES_PER_BLOCK = 2_000_000  # all_pairs: float64 entries of one block of searches (16 MB)
 DIAMETER_CENTRES = 16  # ... from the best of this many cells halfway along a long path
 
 
@@ -45,11 +46,20 @@ def free_graph(free: np.ndarray) -> tuple[csr_matrix, np.ndarray]:
 
 def all_pairs(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Path lengths ``[F, F]`` (int16, :data:`FAR` where unreachable) between the ``F`` free cells of
-    ``free`` ``[H, W]``, and the free-cell index of every cell (``-1`` on obstacles)."""
+    ``free`` ``[H, W]``, and the free-cell index of every cell (``-1`` on obstacles).
+
+    SciPy's searches return float64: they run from :data:`SOURCES_PER_BLOCK` cells at a time, each
+    block rounded into the int16 matrix, so that the peak stays near the matrix itself (the whole
+    float64 matrix of 14,746 cells is 1.7 GiB, the int16 one 0.4)."""
     graph, index = free_graph(free)
-    dist = shortest_path(graph, directed=False, unweighted=True)
-    dist[~np.isfinite(dist)] = FAR
-    return dist.astype(np.int16), index
+    cells = graph.shape[0]
+    dist = np.empty((cells, cells), dtype=np.int16)
+    step = max(1, SOURCES_PER_BLOCK // max(1, cells))
+    for lo in range(0, cells, step):
+        block = shortest_path(graph, directed=False, unweighted=True, indices=np.arange(lo, min(cells, lo + step)))
+        block[~np.isfinite(block)] = FAR
+        dist[lo : lo + step] = block
+    return dist, index
 
 
 def free_mask(grid: Sequence[str]) -> np.ndarray:
