@@ -67,7 +67,7 @@ def one_plan(size: int, uavs: int, planner: str, time_limit: float) -> dict:
 
         if layout.free_cells > MAX_FREE_CELLS:
             # TurnCoverageEnv's whole-map searches at every action: the greedy flight of 128x128 with
-            # 32 UAVs took 306 s there, 45 s without it; 256x256 with 100 has four times the cells
+            # 32 UAVs took 262 s there, 45 s without it; 256x256 with 100 has four times the cells
             return {**row, "error": f"not run: above {MAX_FREE_CELLS:,} free cells the policy flies in the environment"}
         from uavswarm.planners.policy import SHIPPED_CHECKPOINT, network
 

@@ -29,7 +29,7 @@ from uavswarm.task.turns import N_MOVES, N_PLANES, SPREAD
 
 # larger maps fly in the environment: their matrix would pass 512 MiB. The environment is slower
 # (TurnCoverageEnv's whole-map searches at every action): the greedy flight of the scale
-# benchmark's 128x128 map with 32 UAVs, 14,746 free cells, took 306 s there and 48 s here
+# benchmark's 128x128 map with 32 UAVs, 14,746 free cells, took 262 s there and 45 s here
 MAX_FREE_CELLS = 16384
 
 
