@@ -66,7 +66,7 @@ def test_the_policy_rows_are_its_plans_and_a_map_past_the_flight_limit_is_not_ru
     assert "policy+polish" in scale.PLANNERS and scale.POLICY_PLANNERS["policy+polish"]["polish"] > 0
     monkeypatch.setattr(flight, "MAX_FREE_CELLS", plan.map.free_cells - 1)
     skipped = one_plan(16, 3, "policy+polish", 10.0)
-    assert skipped["error"].startswith("not run: above") and "total_actions" not in skipped
+    assert skipped["error"].startswith("not run: past") and "total_actions" not in skipped
 
 
 def test_a_classical_planners_process_does_not_load_torch():

@@ -63,13 +63,13 @@ def one_plan(size: int, uavs: int, planner: str, time_limit: float) -> dict:
     options = POLICY_PLANNERS.get(planner)
     if options is not None:
         # imported here: torch would add its few hundred MiB to every classical planner's peak
-        from uavswarm.algorithms.generalist.flight import MAX_FREE_CELLS
+        from uavswarm.algorithms.generalist.policy import flies_alone
+        from uavswarm.planners.policy import SHIPPED_CHECKPOINT, network
 
-        if layout.free_cells > MAX_FREE_CELLS:
+        if not flies_alone(layout):
             # TurnCoverageEnv's whole-map searches at every action: the greedy flight of 128x128 with
             # 32 UAVs took 262 s there, 45 s without it; 256x256 with 100 has four times the cells
-            return {**row, "error": f"not run: above {MAX_FREE_CELLS:,} free cells the policy flies in the environment"}
-        from uavswarm.planners.policy import SHIPPED_CHECKPOINT, network
+            return {**row, "error": "not run: past the flight's free-cell limit the policy flies in the environment"}
 
         network(str(SHIPPED_CHECKPOINT))  # loaded before the clock starts, as the generalist table does
     started = time.perf_counter()
