@@ -64,6 +64,23 @@ def network(path: str):
     return load_weights(path)[0]
 
 
+@contextmanager
+def one_thread() -> Iterator[None]:
+    """Torch on one thread inside (a ``with`` block, or a function it decorates), as it was after. A
+    plan's forward passes are one window (or a few) each, which a second thread does not speed up;
+    beside another busy process, torch's threads waiting on each other made the greedy 32x32 plan
+    with 8 UAVs 33 s instead of 0.57 s."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
+@one_thread()
 def policy(
     grid: Grid,
     deadline: Deadline,
@@ -77,7 +94,7 @@ def policy(
 ) -> tuple[list[list[int]], dict]:
     """One walk per UAV from the policy's best flight (polished by the route local search with
     ``polish`` kicks, judged by ``objective``), and what the plan's ``details`` record; torch on
-    one thread meanwhile (:func:`one_thread`)."""
+    one thread meanwhile (:func:`one_thread`, as a decorator)."""
     import torch
 
     from uavswarm.algorithms.generalist.policy import (
@@ -91,62 +108,46 @@ def policy(
 
     path = str(Path(checkpoint) if checkpoint else SHIPPED_CHECKPOINT)
     net = network(path)
-    with one_thread():
-        layout = grid.layout
-        generator = torch.Generator().manual_seed(seed)
-        whole, deadline = deadline, Deadline(deadline.left() * POLISH_SHARE) if polish else deadline
-        if flies_alone(layout):
-            greedy, best, flown = search_alone(
-                net,
-                layout,
-                rollouts,
-                SEARCH_TEMPERATURES,
-                generator,
-                deadline.passed,
-                endgame=endgame,
-                opening=OPENING_STATES if opening is None else opening,
-            )
-        else:
-            stall = default_stall(layout)  # on such a map a bound from searches: once, not per batch
-            greedy = best = fly_policy(net, layout, stall=stall)[0]
-            flown, attempted = 1, 0
-            while attempted < rollouts and not deadline.passed():
-                batch = min(search_batch(layout.free_cells), rollouts - attempted)
-                attempted += batch
-                ladder = torch.tensor([SEARCH_TEMPERATURES[i % len(SEARCH_TEMPERATURES)] for i in range(batch)])
-                flights = fly_policy(net, layout, batch, ladder, generator, stall=stall, deadline=deadline.passed)
-                for flight in flights:
-                    if flight.total_actions < best.total_actions:
-                        best = flight
-                flown += len(flights)
-        details = {
-            "checkpoint": path,
-            "fallback_moves": best.fallback_moves,
-            "flights": flown,
-            "greedy_total_actions": greedy.total_actions,
-        }
-        walks = walks_of(grid, best.actions)
-        if polish:
-            from uavswarm.planners.improve import polish as route_search
+    layout = grid.layout
+    generator = torch.Generator().manual_seed(seed)
+    whole, deadline = deadline, Deadline(deadline.left() * POLISH_SHARE) if polish else deadline
+    if flies_alone(layout):
+        greedy, best, flown = search_alone(
+            net,
+            layout,
+            rollouts,
+            SEARCH_TEMPERATURES,
+            generator,
+            deadline.passed,
+            endgame=endgame,
+            opening=OPENING_STATES if opening is None else opening,
+        )
+    else:
+        stall = default_stall(layout)  # on such a map a bound from searches: once, not per batch
+        greedy = best = fly_policy(net, layout, stall=stall)[0]
+        flown, attempted = 1, 0
+        while attempted < rollouts and not deadline.passed():
+            batch = min(search_batch(layout.free_cells), rollouts - attempted)
+            attempted += batch
+            ladder = torch.tensor([SEARCH_TEMPERATURES[i % len(SEARCH_TEMPERATURES)] for i in range(batch)])
+            flights = fly_policy(net, layout, batch, ladder, generator, stall=stall, deadline=deadline.passed)
+            for flight in flights:
+                if flight.total_actions < best.total_actions:
+                    best = flight
+            flown += len(flights)
+    details = {
+        "checkpoint": path,
+        "fallback_moves": best.fallback_moves,
+        "flights": flown,
+        "greedy_total_actions": greedy.total_actions,
+    }
+    walks = walks_of(grid, best.actions)
+    if polish:
+        from uavswarm.planners.improve import polish as route_search
 
-            walks, details["polish"] = route_search(grid, walks, whole, objective, polish, seed)
-            details["search_total_actions"] = best.total_actions
-        return walks, details
-
-
-@contextmanager
-def one_thread() -> Iterator[None]:
-    """Torch on one thread inside, as it was after. A plan's forward passes are one window (or a
-    few) each, which a second thread does not speed up; beside another busy process, torch's
-    threads waiting on each other made the greedy 32x32 plan with 8 UAVs 33 s instead of 0.57 s."""
-    import torch
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)
+        walks, details["polish"] = route_search(grid, walks, whole, objective, polish, seed)
+        details["search_total_actions"] = best.total_actions
+    return walks, details
 
 
 def polish_flight(layout: Map, actions: list[int], kicks: int, seed: int) -> list[int]:
