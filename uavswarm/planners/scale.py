@@ -27,13 +27,14 @@ from pathlib import Path
 from uavswarm.errors import UavswarmError
 from uavswarm.planners.bounds import Bounds
 from uavswarm.planners.core import CLASSICAL, make_plan
+from uavswarm.planners.generalist_table import POLISH_KICKS
 from uavswarm.planners.grid import Grid
 from uavswarm.task.generator import MapSpec, generate_map
 
 SIZES = ((16, 3), (32, 8), (64, 16), (128, 32), (256, 100))
 # the learned planner beside them: the generalist's greedy flight, and its search with the polish
 # (planner.polish, the generalist table's kicks) in the time limit; planner options per name
-POLICY_PLANNERS = {"policy": {}, "policy+polish": {"rollouts": 100_000, "polish": 1000}}
+POLICY_PLANNERS = {"policy": {}, "policy+polish": {"rollouts": 100_000, "polish": POLISH_KICKS}}
 PLANNERS = (*CLASSICAL, "stc", "darp", "improve", *POLICY_PLANNERS)
 COLUMNS = (
     *("size", "uavs", "free_cells", "planner", "total_actions", "bound_total", "gap_total"),
@@ -74,10 +75,7 @@ def one_plan(size: int, uavs: int, planner: str, time_limit: float) -> dict:
         network(str(SHIPPED_CHECKPOINT))  # loaded before the clock starts, as the generalist table does
     started = time.perf_counter()
     try:
-        if options is None:
-            plan = make_plan(layout, planner, time_limit=time_limit)
-        else:
-            plan = make_plan(layout, "policy", time_limit=time_limit, **options)
+        plan = make_plan(layout, planner if options is None else "policy", time_limit=time_limit, **(options or {}))
     except UavswarmError as error:
         return {**row, "error": " ".join(str(error).split())}
     makespan_bound = Bounds(Grid(layout)).lower_bound("makespan")
