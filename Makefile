@@ -84,7 +84,7 @@ generalist-tune: $(STAMP)  ## fine-tune the shipped generalist on the paper's 25
 	$(PY) -m uavswarm.planners.generalist_tuned --runs $(TUNE_DIR)
 
 generalist-table: $(STAMP)  ## the policy beside the optimum and the heuristics on the test maps and paper cases (docs/generalist/table.md)
-	test -f docs/generalist/baselines.csv || $(PY) -m uavswarm.planners.baselines --planners optimal,greedy,partition,boustrophedon,improve
+	test -f docs/generalist/baselines.csv || $(PY) -m uavswarm.planners.baselines --planners optimal,greedy,partition,boustrophedon,stc,darp,improve
 	$(PY) -m uavswarm.planners.generalist_table $(ARGS)
 	$(PY) -m uavswarm.compare --generalist docs/generalist/table.csv $(if $(wildcard $(PAPER_DIR)),--paper $(PAPER_DIR))
 

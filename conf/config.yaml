@@ -25,6 +25,10 @@ checkpoint_every: 500
 hydra:
   job:
     chdir: false
+  callbacks:
+    # a failed job into a folder holding a run puts that run's .hydra/ record back
+    keep_record:
+      _target_: uavswarm.cli.KeepEarlierRecord
   run:
     # one folder per distinct configuration (config_id: a hash of every key but progress and
     # checkpoint_every): the same command resumes an unfinished run and skips a finished one

@@ -20,6 +20,10 @@ time_limit: 600
 hydra:
   job:
     chdir: false
+  callbacks:
+    # a failed job into a folder holding a run puts that run's .hydra/ record back
+    keep_record:
+      _target_: uavswarm.cli.KeepEarlierRecord
   run:
     dir: outputs/plan/${map.name}_${uavs}uav_${planner.name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:

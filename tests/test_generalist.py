@@ -189,7 +189,8 @@ def base_values(**changes) -> dict:
      ("tune_flights", 0, "tune_flights"), ("tune_mode", "shared", "tune_mode"),
      ("tune_mode", "local", "tune_map=CASE"), ("method", "expert", "set init=FILE"), ("method", "ppo", "method"),
      ("expert_search", "beam", "expert_search"), ("expert_eval_every", 0, "expert_eval_every"),
-     ("tune_polish", -1, "tune_polish")],
+     ("tune_polish", -1, "tune_polish"), ("eval_maps", 13, "eval_maps must be at most 12"),
+     ("device", "tpu", "device must be cpu, cuda or cuda:N"), ("device", "cuda:x", "device must be")],
 )  # fmt: skip
 def test_bad_config_is_one_error(key, value, words):
     with pytest.raises(UavswarmError, match=words):
@@ -382,6 +383,8 @@ def test_bad_checkpoints_are_one_error(tmp_path, checkpoint):
     layout = load_map("5x5", 1)
     with pytest.raises(UavswarmError, match="not found"):
         make_plan(layout, "policy", checkpoint=str(tmp_path / "missing.pt"))
+    with pytest.raises(UavswarmError, match="policy checkpoint is not a file"):
+        make_plan(layout, "policy", checkpoint=str(tmp_path))
     junk = tmp_path / "junk.pt"
     junk.write_bytes(b"not a checkpoint")
     with pytest.raises(UavswarmError, match="not a readable policy checkpoint"):
@@ -395,6 +398,17 @@ def test_bad_checkpoints_are_one_error(tmp_path, checkpoint):
     torch.save({**saved, "format": 1}, older)
     with pytest.raises(UavswarmError, match=r"of this version of uavswarm \(weights format 1, this version reads 2"):
         make_plan(layout, "policy", checkpoint=str(older))
+    text = tmp_path / "text.pt"
+    text.write_text("epochs: 10\n")  # torch's unpickler raises a KeyError on it
+    with pytest.raises(UavswarmError, match="not a readable policy checkpoint"):
+        make_plan(layout, "policy", checkpoint=str(text))
+    broken = tmp_path / "nan.pt"
+    torch.save({**saved, "state": {k: v * float("nan") for k, v in saved["state"].items()}}, broken)
+    with pytest.raises(UavswarmError, match=r"incompatible policy checkpoint \(its weights hold NaN or infinity"):
+        make_plan(layout, "policy", checkpoint=str(broken))
+    torch.save({**saved, "settings": {**saved["settings"], "hidden": 10**9}}, broken)  # nothing that size is built
+    with pytest.raises(UavswarmError, match="its tensors do not match the network its settings declare"):
+        make_plan(layout, "policy", checkpoint=str(broken))
     with pytest.raises(UavswarmError, match="non-negative integer"):
         make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=-1)
 
@@ -448,6 +462,16 @@ def test_the_command_trains_resumes_nothing_twice_and_refuses_bad_input(tmp_path
     assert net.settings() == {"radius": 5, "channels": 4, "hidden": 8} and info["step"] in (8, 16)
     again = generalist(*tiny, f"out={out}")
     assert again.returncode == 0 and "skipping" in again.stdout
+    # a finished folder of another configuration is refused, not taken for this run's
+    kept = (out / "training.json").read_bytes(), (out / "generalist.pt").read_bytes()
+    other = generalist(*tiny, "hidden=16", f"out={out}")
+    assert other.returncode == 2 and other.stderr.count("\n") == 1
+    assert "written by another configuration (differs in hidden)" in other.stderr
+    assert ((out / "training.json").read_bytes(), (out / "generalist.pt").read_bytes()) == kept
+    (out / "training.json").write_text('{"config":')
+    cut = generalist(*tiny, f"out={out}")
+    assert cut.returncode == 2
+    assert cut.stderr.strip().endswith("not a readable run summary (JSONDecodeError); delete it to train again")
     bad = generalist("gamma=2", f"out={tmp_path / 'bad'}")
     assert bad.returncode == 2 and bad.stderr.strip() == "error: gamma must be in [0.0, 1.0], got 2.0"
 

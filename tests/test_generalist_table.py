@@ -54,10 +54,17 @@ def test_rows_take_the_proven_optimum_or_the_bound_as_reference():
         "  - at most 1.10 times the optimum: greedy policy 0, with search 0, with search and polish 1 of 1 "
         f"(mean ratio {24 / 22:.3f})"
     )
-    # unproven: the ratio is to the bound
+    # proven by improve's exact stage alone: its optimum is the reference
     baselines[(item.name, "optimal")] = baseline(24, 12, 20, False)
     (row,) = case_rows([item], baselines, policy)
-    assert row["reference"] == 20 and row["policy_ratio"] == pytest.approx(26 / 20)
+    assert row["proven"] and row["reference"] == 22
+    # unproven: the ratio is to the highest of the rows' bounds
+    baselines[(item.name, "improve")] = baseline(22, 11, 20, False)
+    (row,) = case_rows([item], baselines, policy)
+    assert not row["proven"] and row["reference"] == 20 and row["policy_ratio"] == pytest.approx(26 / 20)
+    baselines[(item.name, "stc")] = baseline(26, 13, 21, False)
+    assert case_rows([item], baselines, policy)[0]["reference"] == 21
+    baselines[(item.name, "stc")] = baseline(26, 13, 20, False)
     lines = summary_lines([row])
     assert lines[0] == "- zero-shot greedy flights with 0 fallback moves: 0 of 1 cases"
     assert "paper cases (1): mean ratio to the optimum, greedy policy 1.300" in lines[-2]
@@ -191,3 +198,48 @@ def test_the_tuned_table_reads_each_run_beside_the_zero_shot_figures(tmp_path):
         cwd=ROOT, capture_output=True, text=True,
     )  # fmt: skip
     assert done.returncode == 2 and done.stderr.strip().endswith("no generalist table (run make generalist-table)")
+
+
+def test_rows_flown_with_other_settings_are_refused_and_kept(tmp_path):
+    """policy.json beside policy.csv records the checkpoint (its hash), the search's time and
+    rollouts and the polish: rows flown with other ones, rows without it, and rows that are not
+    figures are one line, exit 2, the files as they were."""
+    import torch
+
+    from uavswarm.planners.generalist_table import POLICY_COLUMNS, SETTINGS_FILE, policy_settings
+    from uavswarm.planners.policy import SHIPPED_CHECKPOINT
+
+    rows, settings = tmp_path / "policy.csv", tmp_path / SETTINGS_FILE
+    row = "paper-5x5-1uav,paper,5,5,21,1,policy,23,23,22,0,1,0.01,0"
+    rows.write_text(",".join(POLICY_COLUMNS) + "\n" + row + "\n")
+    settings.write_text(json.dumps(policy_settings(str(SHIPPED_CHECKPOINT), 10.0, 100_000)))
+    other = tmp_path / "other.pt"
+    torch.save({**torch.load(SHIPPED_CHECKPOINT, weights_only=True), "note": "retrained"}, other)
+    before = rows.read_bytes(), settings.read_bytes()
+
+    def refused(*args: str) -> str:
+        done = run("--split", "paper", "--out-dir", str(tmp_path), *args)
+        assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+        assert (rows.read_bytes(), settings.read_bytes()) == before
+        return done.stderr
+
+    assert "flown with other settings (differs in search_seconds" in refused("--search-seconds", "5")
+    assert "(differs in checkpoint_sha256" in refused("--checkpoint", str(other))
+    assert "(differs in rollouts" in refused("--rollouts", "3")
+    rows.write_text(",".join(POLICY_COLUMNS) + "\n" + row.replace(",23,23,", ",-5,23,") + "\n")
+    before = rows.read_bytes(), settings.read_bytes()
+    assert "line 2 is not a row of policy results (a negative figure)" in refused()
+    rows.write_text(",".join(POLICY_COLUMNS) + "\n" + row[:30] + "\n")
+    before = rows.read_bytes(), settings.read_bytes()
+    assert "line 2 is not a row of policy results (not as many fields as columns)" in refused()
+    settings.unlink()
+    rows.write_text(",".join(POLICY_COLUMNS) + "\n" + row + "\n")
+    done = run("--split", "paper", "--out-dir", str(tmp_path))
+    assert done.returncode == 2 and f"rows without {SETTINGS_FILE} beside them" in done.stderr
+    # settings no table can be flown with: refused before anything is written
+    for args in (["--rollouts", "-1"], ["--seed", "-1"], ["--search-seconds", "inf"]):
+        done = run("--split", "paper", "--out-dir", str(tmp_path / "new"), *args)
+        assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "new").exists()
+    done = run("--split", "paper", "--out-dir", str(rows))
+    assert done.returncode == 2 and done.stderr.strip().endswith("a file, not a folder")

@@ -151,3 +151,12 @@ def test_a_crafted_pickle_runs_no_code(tmp_path, name):
     with pytest.raises((UavswarmError, pickle.UnpicklingError)):
         load_checkpoint(path) if name == CHECKPOINT_FILE else load_swarm(path)
     assert not marker.exists()
+
+
+@pytest.mark.parametrize("text", ["epochs: 10\n", "", "\x80\x02garbage"])
+def test_a_file_torch_did_not_write_is_one_error(tmp_path, text):
+    """A text file (torch's unpickler raises a KeyError on it), an empty one, a cut pickle."""
+    path = tmp_path / CHECKPOINT_FILE
+    path.write_text(text)
+    with pytest.raises(UavswarmError, match=r"not a readable checkpoint \(.*\); delete it to start afresh"):
+        load_checkpoint(path)

@@ -41,15 +41,15 @@ def main(cfg: DictConfig) -> None:
         from torchrl.record.loggers import get_logger
 
         from uavswarm.algorithms.generalist.expert import ExpertIteration
-        from uavswarm.algorithms.generalist.trainer import SUMMARY_FILE, WEIGHTS_FILE, GeneralistRun
+        from uavswarm.algorithms.generalist.trainer import SUMMARY_FILE, WEIGHTS_FILE, GeneralistRun, finished_run
         from uavswarm.algorithms.generalist.tuning import SearchTuning
         from uavswarm.rl.run_lock import RunLock
 
         torch.set_num_threads(config.threads)
         out_dir.mkdir(parents=True, exist_ok=True)
         with RunLock(out_dir):
-            if (out_dir / SUMMARY_FILE).exists():
-                print(f"skipping: {out_dir / SUMMARY_FILE} exists (delete it to train again)")
+            if finished_run(out_dir, config):
+                print(f"skipping: {out_dir / SUMMARY_FILE} holds this run, finished (delete it to train again)")
                 return
             logger = get_logger("tensorboard", logger_name=str(out_dir), experiment_name="tensorboard")
             searching = config.tune_map and config.tune_method == "search"
@@ -85,5 +85,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    guard()
+    guard("generalist")
     main()

@@ -122,5 +122,5 @@ def write_figure(path: Path, plan: Plan) -> None:
 
 
 if __name__ == "__main__":
-    guard(groups=GROUPS)
+    guard("plan", groups=GROUPS)
     main()

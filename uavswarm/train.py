@@ -118,5 +118,5 @@ def summary_text(results: dict, out_dir: Path) -> str:
 
 
 if __name__ == "__main__":
-    guard(groups=GROUPS)
+    guard("config", groups=GROUPS)
     main()

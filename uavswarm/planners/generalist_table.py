@@ -8,7 +8,8 @@ flights within ``--search-seconds``, by default as many as the time allows, from
 stream ``--seed``), and with the search for half that time and the route local search of
 ``planner=improve`` from its best flight for the rest (``policy+polish``: ``planner.polish``,
 :data:`POLISH_KICKS` kicks), into ``policy.csv`` (resumable like the baselines: rows already
-there are kept; rows of another seed are refused), then writes
+there are kept; rows of another seed, or flown with another checkpoint, search time, rollouts
+or polish, as ``policy.json`` beside them records, are refused), then writes
 ``table.md`` and ``table.csv``: per case the proven optimum or the best plan and proven bound,
 every planner's total actions and makespan (cycles), ``planner=improve`` after 60 s among them
 (from the baselines file: the classical planner the polish borrows from), the seconds each took,
@@ -20,6 +21,9 @@ the generalist's targets. None of the maps was trained on
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+import math
 import os
 from pathlib import Path
 from statistics import mean
@@ -44,6 +48,8 @@ POLICY_PLANNERS = ("policy", "policy+search", "policy+polish")
 PLANNERS = (*BASELINE_PLANNERS, *POLICY_PLANNERS)
 POLISH_KICKS = 1000  # policy+polish: planner.polish, planner=improve's default kicks
 DEFAULT_OUT_DIR = Path("docs/generalist")
+SETTINGS_FILE = "policy.json"  # beside policy.csv: what its rows were flown with
+NUMBERS = ("height", "width", "free_cells", "uavs", "total_actions", "cycles", "sum_path_lengths")
 
 
 def policy_row(
@@ -82,25 +88,81 @@ def policy_row(
 
 def read_policy_rows(path: Path) -> list[dict[str, str]]:
     """The rows of a ``policy.csv``; one written before ``--seed`` existed (no ``seed`` column) is
-    read as seed 0, the only seed of those tables."""
+    read as seed 0, the only seed of those tables. A row that is cut short or holds a figure that is
+    not a non-negative number is one error line."""
     with path.open(newline="") as file:
         header = tuple(file.readline().strip().split(","))
     if header == POLICY_COLUMNS[:-1]:
-        return [{**row, "seed": "0"} for row in read_rows(path, POLICY_COLUMNS[:-1], "policy results")]
-    return read_rows(path, POLICY_COLUMNS, "policy results")
+        rows = [{**row, "seed": "0"} for row in read_rows(path, POLICY_COLUMNS[:-1], "policy results")]
+    else:
+        rows = read_rows(path, POLICY_COLUMNS, "policy results")
+    for line, row in enumerate(rows, start=2):
+        try:
+            if None in row or None in row.values():
+                raise ValueError("not as many fields as columns")
+            figures = [int(row[k]) for k in (*NUMBERS, "fallback_moves", "flights", "seed")]
+            if min(figures) < 0 or not float(row["seconds"]) >= 0:
+                raise ValueError("a negative figure")
+        except ValueError as error:
+            raise UavswarmError(f"{path}: line {line} is not a row of policy results ({error})") from None
+    return rows
+
+
+def policy_settings(checkpoint: str, search_seconds: float, rollouts: int) -> dict:
+    """What the rows of a ``policy.csv`` depend on besides the seed (a column of its own)."""
+    weights = hashlib.sha256(Path(checkpoint).read_bytes()).hexdigest()
+    return {
+        "checkpoint_sha256": weights,
+        "search_seconds": search_seconds,
+        "rollouts": rollouts,
+        "polish": POLISH_KICKS,
+    }
+
+
+def check_settings(out: Path, rows: list[dict], settings: dict) -> None:
+    """Refuse to add rows to ``out`` that were flown with other settings than its earlier ones
+    (``policy.json`` beside it); record them for a new file."""
+    path = out.with_name(SETTINGS_FILE)
+    if path.exists():
+        try:
+            saved = json.loads(path.read_text())
+            differ = sorted(k for k in settings if saved.get(k) != settings[k])
+        except (ValueError, AttributeError):
+            raise UavswarmError(f"{path}: not a settings file of policy rows; give another --out-dir") from None
+        if differ:
+            raise UavswarmError(
+                f"{out}: its rows were flown with other settings (differs in {', '.join(differ)}, "
+                f"{path.name}): give another --out-dir"
+            )
+    elif rows:
+        raise UavswarmError(
+            f"{out}: rows without {SETTINGS_FILE} beside them (what they were flown with): give another --out-dir"
+        )
+    else:
+        path.write_text(json.dumps(settings, indent=1) + "\n")
+
+
+def check_arguments(out_dir: Path, search_seconds: float, rollouts: int, seed: int) -> None:
+    """One error line for a setting no table can be flown with, before anything is written."""
+    if not (math.isfinite(search_seconds) and search_seconds > 0):
+        raise UavswarmError(f"--search-seconds must be a positive number of seconds, got {search_seconds:g}")
+    if rollouts < 0 or seed < 0:
+        raise UavswarmError(f"--rollouts and --seed must be non-negative, got {rollouts} and {seed}")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UavswarmError(f"--out-dir {out_dir}: a file, not a folder")
 
 
 def run_policy(
     items: list[Case], out: Path, checkpoint: str, search_seconds: float, rollouts: int, seed: int = 0
 ) -> list[dict]:
     """Fly the missing (case, policy planner) rows of ``items`` into ``out``; all rows, typed."""
-    if not search_seconds > 0:
-        raise UavswarmError(f"--search-seconds must be positive, got {search_seconds:g}")
+    check_arguments(out.parent, search_seconds, rollouts, seed)
     out.parent.mkdir(parents=True, exist_ok=True)
     rows = read_policy_rows(out) if out.exists() else []
     other = sorted({r["seed"] for r in rows} - {str(seed)})
     if other:
         raise UavswarmError(f"{out}: rows of --seed {', '.join(other)}, not {seed}: give another --out-dir")
+    check_settings(out, rows, policy_settings(checkpoint, search_seconds, rollouts))
     done = {(r["case"], r["planner"]) for r in rows}
     for item in items:
         for planner in POLICY_PLANNERS:
@@ -131,8 +193,11 @@ def case_rows(items: list[Case], baselines: dict, policy: list[dict]) -> list[di
                 f"--planners {','.join(BASELINE_PLANNERS)}, and the policy)"
             )
         opt = found["optimal"]
-        proven = bool(opt["optimal"])
-        bound = int(opt["bound"])
+        # every baseline's bound is proven, and the highest is the case's (rows computed before a
+        # stronger bound carry the weaker one); an exact stage (optimal's, improve's) may prove the optimum
+        bounds = [int(found[p]["bound"]) for p in BASELINE_PLANNERS if found[p].get("bound") is not None]
+        optima = [int(found[p]["total_actions"]) for p in BASELINE_PLANNERS if found[p].get("optimal")]
+        proven, bound = bool(optima), max(bounds)
         row = {
             "case": item.name,
             "split": item.split,
@@ -141,7 +206,7 @@ def case_rows(items: list[Case], baselines: dict, policy: list[dict]) -> list[di
             "free_cells": int(opt["free_cells"]),
             "uavs": item.uavs,
             "proven": proven,
-            "reference": int(opt["total_actions"]) if proven else bound,
+            "reference": min(optima) if proven else bound,
             "bound": bound,
             "best_known": min(int(r["total_actions"]) for r in found.values()),
             "fallback_moves": int(found["policy"]["fallback_moves"]),
@@ -285,6 +350,7 @@ def main(argv: list[str] | None = None) -> None:
     one_line_parser_errors(parser)
     args = parser.parse_args(argv)
     try:
+        check_arguments(args.out_dir, args.search_seconds, args.rollouts, args.seed)
         items = [c for split in args.split.split(",") for c in cases(split.strip())]
         if not args.baselines.is_file():
             raise UavswarmError(f"{args.baselines}: no baselines file (run python -m uavswarm.planners.baselines)")

@@ -7,7 +7,6 @@ None), so ``torch.load(weights_only=True)`` reads it: a crafted file cannot run 
 from __future__ import annotations
 
 import os
-import pickle
 from pathlib import Path
 
 import torch
@@ -29,9 +28,11 @@ def load_checkpoint(path: Path) -> dict:
     """Read a checkpoint written by :func:`save_checkpoint` (weights only: no code runs)."""
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
-    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError) as error:
-        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise UavswarmError(f"{path}: not a readable checkpoint ({first}); delete it to start afresh") from None
+    except Exception as error:  # torch raises many kinds (a text file: KeyError) for what it did not write
+        raise UavswarmError(
+            f"{path}: not a readable checkpoint (not a file that torch.save wrote, or a damaged one: "
+            f"{type(error).__name__}); delete it to start afresh"
+        ) from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise UavswarmError(f"{path}: not a checkpoint of this version of uavswarm; delete it to start afresh")
     return state

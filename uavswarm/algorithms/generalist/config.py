@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 from uavswarm.errors import UavswarmError
-from uavswarm.task.suite import case
+from uavswarm.task.suite import case, cases
 from uavswarm.validation import build, check_range, integer
 
 METHODS = ("dqn", "expert")
@@ -87,8 +88,11 @@ def config_from_dict(values: dict) -> GeneralistConfig:
     integer(cfg.expert_eval_every, "expert_eval_every", 1)
     for key in ("tune_rounds", "tune_flights", "tune_updates", "expert_maps", "expert_flights", "expert_updates"):
         integer(getattr(cfg, key), key, 1)
-    for key in ("learning_starts", "eval_every", "eval_maps", "checkpoint_every", "tune_patience", "tune_polish"):
+    for key in ("learning_starts", "eval_every", "checkpoint_every", "tune_patience", "tune_polish"):
         integer(getattr(cfg, key), key, 0)
+    integer(cfg.eval_maps, "eval_maps", 0, len(cases("validation")))  # 0: all of them
+    if not re.fullmatch(r"cpu|cuda(:\d+)?", str(cfg.device)):
+        raise UavswarmError(f"device must be cpu, cuda or cuda:N, got {cfg.device!r}")
     check_range(cfg.lr, "lr", 0.0, 1.0, low_open=True)
     check_range(cfg.gamma, "gamma", 0.0, 1.0)
     check_range(cfg.tau, "tau", 0.0, 1.0, low_open=True)

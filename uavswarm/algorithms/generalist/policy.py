@@ -334,12 +334,14 @@ def load_weights(path: str | Path, device: str = "cpu"):
 
     path = Path(path)
     if not path.is_file():
-        raise UavswarmError(f"policy checkpoint not found: {path}")
+        raise UavswarmError(f"policy checkpoint {'not found' if not path.exists() else 'is not a file'}: {path}")
     try:
         saved = torch.load(path, map_location=device, weights_only=True)
     except Exception as error:  # torch raises several kinds for a file that is not a checkpoint
-        first = (str(error).strip().splitlines() or [type(error).__name__])[0]
-        raise UavswarmError(f"{path}: not a readable policy checkpoint ({first[:200]})") from None
+        raise UavswarmError(
+            f"{path}: not a readable policy checkpoint (not a file that torch.save wrote, or a damaged one: "
+            f"{type(error).__name__})"
+        ) from None
     if not isinstance(saved, dict) or saved.get("kind") != "generalist":
         raise UavswarmError(f"{path}: not a generalist policy checkpoint of this version of uavswarm")
     if saved.get("format") != WEIGHTS_FORMAT:
@@ -348,10 +350,17 @@ def load_weights(path: str | Path, device: str = "cpu"):
             f"{saved.get('format')!r}, this version reads {WEIGHTS_FORMAT}: train them again, make generalist)"
         )
     try:
-        settings = saved["settings"]
-        net = (LocalQNets if "uavs" in settings else WindowQNet)(**settings)
-        net.load_state_dict(saved["state"])
-    except (KeyError, TypeError, RuntimeError) as error:
+        settings, state = saved["settings"], saved["state"]
+        kind = LocalQNets if "uavs" in settings else WindowQNet
+        with torch.device("meta"):  # the shapes the settings declare, before anything is allocated
+            shapes = {k: tuple(v.shape) for k, v in kind(**settings).state_dict().items()}
+        if shapes != {k: tuple(v.shape) for k, v in state.items()}:
+            raise ValueError(f"its tensors do not match the network its settings declare ({settings})")
+        if not all(torch.isfinite(v).all() for v in state.values()):
+            raise ValueError("its weights hold NaN or infinity")
+        net = kind(**settings)
+        net.load_state_dict(state)
+    except (KeyError, TypeError, RuntimeError, ValueError, AttributeError) as error:
         first = (str(error).strip().splitlines() or [type(error).__name__])[0]
         raise UavswarmError(f"{path}: incompatible policy checkpoint ({first[:200]})") from None
     net.to(device).eval()

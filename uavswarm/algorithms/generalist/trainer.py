@@ -21,6 +21,7 @@ the torch random state and the logged history, so a resumed run continues exactl
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import asdict
@@ -146,9 +147,11 @@ def evaluate_and_keep(run) -> None:
     log_entry(run.logger, entry)
 
 
-def refuse_other_config(saved: dict, cfg: GeneralistConfig, path: Path) -> None:
-    """One error line when the checkpoint at ``path`` was written by another configuration than
-    ``cfg`` (the keys that change no result aside)."""
+def refuse_other_config(
+    saved: dict, cfg: GeneralistConfig, path: Path, remedy: str = "use another run directory or delete the checkpoint"
+) -> None:
+    """One error line (ending in ``remedy``) when the checkpoint or summary at ``path`` was written
+    by another configuration than ``cfg`` (the keys that change no result aside)."""
     # checkpoints from before the keys: the one shared network, no polish
     saved = {"tune_mode": "global", "tune_polish": 0, **saved}
     differ = [key for key, _, _ in config_differences(saved, asdict(cfg))]
@@ -157,10 +160,24 @@ def refuse_other_config(saved: dict, cfg: GeneralistConfig, path: Path) -> None:
         ignored.add("tune_polish")  # only a search fine-tuning polishes
     differ = [k for k in differ if k not in ignored]
     if differ:
-        raise UavswarmError(
-            f"{path} was written by another configuration (differs in {', '.join(differ)}); "
-            "use another run directory or delete the checkpoint"
-        )
+        raise UavswarmError(f"{path} was written by another configuration (differs in {', '.join(differ)}); {remedy}")
+
+
+def finished_run(out_dir: Path, cfg: GeneralistConfig) -> bool:
+    """Whether ``out_dir`` holds a finished run (its ``training.json``) of ``cfg``; one error line
+    when the summary cannot be read or was written by another configuration."""
+    path = out_dir / SUMMARY_FILE
+    if not path.exists():
+        return False
+    try:
+        saved = json.loads(path.read_text())["config"]
+        if not isinstance(saved, dict):
+            raise TypeError(type(saved).__name__)
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        why = type(error).__name__
+        raise UavswarmError(f"{path}: not a readable run summary ({why}); delete it to train again") from None
+    refuse_other_config(saved, cfg, path, "use another run directory, or delete it to train again")
+    return True
 
 
 def log_entry(logger, entry: dict) -> None:
