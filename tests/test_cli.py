@@ -55,6 +55,7 @@ def test_overrides_hydra_takes_and_sweeps_pass():
     register_resolvers()
     check_overrides("plan", ["planner=policy", "planner.rollouts=5", "+planner.extra=1", "hydra.run.dir=/tmp/x"])
     check_overrides("config", ["-m", "uavs=1,2", "nonsense=3"])  # a sweep is Hydra's to check
+    check_overrides("plan", ["hydra.mode=MULTIRUN", "map=5x5,6x6"])
 
 
 def test_a_failed_run_into_a_run_folder_keeps_its_record(tmp_path):

@@ -406,6 +406,9 @@ def test_bad_checkpoints_are_one_error(tmp_path, checkpoint):
     torch.save({**saved, "state": {k: v * float("nan") for k, v in saved["state"].items()}}, broken)
     with pytest.raises(UavswarmError, match=r"incompatible policy checkpoint \(its weights hold NaN or infinity"):
         make_plan(layout, "policy", checkpoint=str(broken))
+    torch.save({**saved, "settings": {**saved["settings"], "radius": -5}}, broken)
+    with pytest.raises(UavswarmError, match="radius must be a positive integer, got -5"):
+        make_plan(layout, "policy", checkpoint=str(broken))
     torch.save({**saved, "settings": {**saved["settings"], "hidden": 10**9}}, broken)  # nothing that size is built
     with pytest.raises(UavswarmError, match="its tensors do not match the network its settings declare"):
         make_plan(layout, "policy", checkpoint=str(broken))

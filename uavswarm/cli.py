@@ -50,9 +50,9 @@ def check_group_choices(argv: list[str], groups: list[str]) -> None:
 def check_overrides(config_name: str, argv: list[str]) -> None:
     """Compose ``config_name`` with the command line's overrides once before Hydra does, so that a
     key the config lacks (without ``+``) or an override Hydra cannot parse is one error line. A
-    sweep (``-m``) is left to Hydra: its lists are not one configuration."""
+    sweep (``-m``, ``hydra.mode=MULTIRUN``) is left to Hydra: its lists are not one configuration."""
     overrides = [arg for arg in argv if not arg.startswith("-")]
-    if len(overrides) != len(argv):
+    if len(overrides) != len(argv) or "hydra.mode=MULTIRUN" in overrides:
         return
     try:
         with initialize_config_dir(str(CONF_DIR), version_base="1.3", job_name="check"):
@@ -67,7 +67,8 @@ class KeepEarlierRecord(Callback):
     a single run goes into a folder that already holds a run's ``.hydra/`` record and the job does
     not complete (bad input, a refused folder), the earlier record is written back at exit, so the
     folder still describes the run it holds. Hydra saves the record before the job starts, and a
-    job that exits (one error line, ``sys.exit(2)``) never reaches ``on_job_end``: hence ``atexit``."""
+    job that exits (one error line, ``sys.exit(2)``) never reaches ``on_job_end``: hence ``atexit``.
+    A run folder named with ``${hydra:...}`` cannot be resolved this early, and its record is not kept."""
 
     def __init__(self) -> None:
         self.saved: dict[Path, bytes] = {}

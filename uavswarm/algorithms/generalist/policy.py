@@ -352,6 +352,8 @@ def load_weights(path: str | Path, device: str = "cpu"):
     try:
         settings, state = saved["settings"], saved["state"]
         kind = LocalQNets if "uavs" in settings else WindowQNet
+        if not (type(settings.get("radius")) is int and settings["radius"] >= 1):  # no tensor's shape shows it
+            raise ValueError(f"the window's radius must be a positive integer, got {settings.get('radius')!r}")
         with torch.device("meta"):  # the shapes the settings declare, before anything is allocated
             shapes = {k: tuple(v.shape) for k, v in kind(**settings).state_dict().items()}
         if shapes != {k: tuple(v.shape) for k, v in state.items()}:
