@@ -475,6 +475,13 @@ def test_the_command_trains_resumes_nothing_twice_and_refuses_bad_input(tmp_path
     cut = generalist(*tiny, f"out={out}")
     assert cut.returncode == 2
     assert cut.stderr.strip().endswith("not a readable run summary (JSONDecodeError); delete it to train again")
+    # a run that fails to build (here: a checkpoint torch did not write) leaves no TensorBoard log
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "checkpoint.pt").write_text("epochs: 10\n")
+    failed = generalist(*tiny, f"out={broken}")
+    assert failed.returncode == 2 and "not a readable checkpoint" in failed.stderr
+    assert not (broken / "tensorboard").exists() and not list(broken.rglob("events.out.tfevents*"))
     bad = generalist("gamma=2", f"out={tmp_path / 'bad'}")
     assert bad.returncode == 2 and bad.stderr.strip() == "error: gamma must be in [0.0, 1.0], got 2.0"
 

@@ -41,7 +41,13 @@ def main(cfg: DictConfig) -> None:
         from torchrl.record.loggers import get_logger
 
         from uavswarm.algorithms.generalist.expert import ExpertIteration
-        from uavswarm.algorithms.generalist.trainer import SUMMARY_FILE, WEIGHTS_FILE, GeneralistRun, finished_run
+        from uavswarm.algorithms.generalist.trainer import (
+            SUMMARY_FILE,
+            WEIGHTS_FILE,
+            GeneralistRun,
+            attach_logger,
+            finished_run,
+        )
         from uavswarm.algorithms.generalist.tuning import SearchTuning
         from uavswarm.rl.run_lock import RunLock
 
@@ -51,15 +57,15 @@ def main(cfg: DictConfig) -> None:
             if finished_run(out_dir, config):
                 print(f"skipping: {out_dir / SUMMARY_FILE} holds this run, finished (delete it to train again)")
                 return
-            logger = get_logger("tensorboard", logger_name=str(out_dir), experiment_name="tensorboard")
             searching = config.tune_map and config.tune_method == "search"
             kind = ExpertIteration if config.method == "expert" else SearchTuning if searching else GeneralistRun
             if kind is SearchTuning:
                 from uavswarm.planners.policy import polish_flight
 
-                run = SearchTuning(config, out_dir, logger, polish_flight)
+                run = SearchTuning(config, out_dir, polish_flight)
             else:
-                run = kind(config, out_dir, logger)
+                run = kind(config, out_dir)
+            attach_logger(run, get_logger("tensorboard", logger_name=str(out_dir), experiment_name="tensorboard"))
             if run.step:
                 unit = "map" if config.method == "expert" else "round" if searching else "step"
                 print(f"resuming from {unit} {run.step}")

@@ -58,8 +58,8 @@ class ExpertIteration(StopsOnSignal):
     """One expert-iteration run into ``out_dir`` (see the module docstring), resumed from its
     checkpoint when one is there."""
 
-    def __init__(self, cfg: GeneralistConfig, out_dir: Path, logger=None):
-        self.cfg, self.out_dir, self.logger = cfg, Path(out_dir), logger
+    def __init__(self, cfg: GeneralistConfig, out_dir: Path):
+        self.cfg, self.out_dir, self.logger = cfg, Path(out_dir), None
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.maps = TrainingMaps(cfg.seed, cfg.min_size, cfg.max_size, cfg.max_uavs, cfg.max_density, EXPERT_MAPS)
         self.net = make_net(cfg)
@@ -98,8 +98,6 @@ class ExpertIteration(StopsOnSignal):
         self.memory.load_state_dict(state["memory"])
         self.generator.set_state(state["generator"])
         torch.set_rng_state(state["torch_rng"])
-        for entry in self.history:
-            log_entry(self.logger, entry)
 
     def round(self) -> dict:
         """Search map ``step`` with the current network, add its best flight to the memory and

@@ -180,6 +180,15 @@ def finished_run(out_dir: Path, cfg: GeneralistConfig) -> bool:
     return True
 
 
+def attach_logger(run, logger) -> None:
+    """Give a built run (:class:`GeneralistRun`, or the fine-tuning's or expert iteration's) its
+    TensorBoard ``logger``, and log the history it resumed with: a run that fails to build (bad
+    weights, another configuration's checkpoint) leaves no log file in its folder."""
+    run.logger = logger
+    for entry in run.history:
+        log_entry(logger, entry)
+
+
 def log_entry(logger, entry: dict) -> None:
     """Every number of a history ``entry`` to the TensorBoard ``logger`` (if any) at its step."""
     if logger is not None:
@@ -191,8 +200,8 @@ def log_entry(logger, entry: dict) -> None:
 class GeneralistRun(StopsOnSignal):
     """One training run into ``out_dir``, resumed from its checkpoint when one is there."""
 
-    def __init__(self, cfg: GeneralistConfig, out_dir: Path, logger=None):
-        self.cfg, self.out_dir, self.logger = cfg, Path(out_dir), logger
+    def __init__(self, cfg: GeneralistConfig, out_dir: Path):
+        self.cfg, self.out_dir, self.logger = cfg, Path(out_dir), None
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.env = make_env(cfg)
         self.net = make_net(cfg)
@@ -258,9 +267,6 @@ class GeneralistRun(StopsOnSignal):
         carrier = self.collector._carrier
         self.collector._carrier = carrier.update(TensorDict(state["carrier"], batch_size=carrier.batch_size))
         torch.set_rng_state(state["torch_rng"])
-        if self.logger is not None:
-            for entry in self.history:
-                self._log(entry)
 
     # ------------------------------------------------------------------ the loop
     def _log(self, entry: dict) -> None:

@@ -95,12 +95,12 @@ class SearchTuning(StopsOnSignal):
     """One search-and-imitation fine-tuning run into ``out_dir`` (see the module docstring),
     resumed from its checkpoint when one is there."""
 
-    def __init__(self, cfg: GeneralistConfig, out_dir: Path, logger=None, polish: Polish | None = None):
+    def __init__(self, cfg: GeneralistConfig, out_dir: Path, polish: Polish | None = None):
         if not cfg.init:
             raise UavswarmError("tune_method=search fine-tunes given weights: set init=FILE (e.g. the shipped one)")
         if cfg.tune_polish and polish is None:
             raise UavswarmError("tune_polish: no route local search was given to polish the flights with")
-        self.cfg, self.out_dir, self.logger, self.polish = cfg, Path(out_dir), logger, polish
+        self.cfg, self.out_dir, self.logger, self.polish = cfg, Path(out_dir), None, polish
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.layout = case(cfg.tune_map).layout()
         if not flies_alone(self.layout):  # search_alone's maps
@@ -143,8 +143,6 @@ class SearchTuning(StopsOnSignal):
         self.net.load_state_dict(state["net"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.generator.set_state(state["generator"])
-        for entry in self.history:
-            log_entry(self.logger, entry)
 
     def round(self) -> dict:
         """Search with the current network, imitate the best flight so far, keep the weights if
