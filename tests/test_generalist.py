@@ -303,6 +303,7 @@ def test_policy_planner_plan_replays_and_search_is_seeded(checkpoint):
     layout = load_map("7x7", 2)
     plan = make_plan(layout, "policy", checkpoint=str(checkpoint))
     assert plan.covered and plan.details["flights"] == 1
+    assert 0 <= plan.details["load_seconds"] <= plan.seconds
     assert plan_from_dict(plan_to_dict(plan)).details == plan.details  # the file's figures replay
     searched = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3)
     again = make_plan(layout, "policy", checkpoint=str(checkpoint), rollouts=10, seed=3)

@@ -53,7 +53,8 @@ class Plan:
         bound: the best proven lower bound on the objective.
         seconds: planning wall-clock time.
         details: planner-specific figures, plain JSON values (``policy``: ``fallback_moves``,
-            ``flights``, ``greedy_total_actions``, ``checkpoint``); empty for the others.
+            ``flights``, ``greedy_total_actions``, ``checkpoint``, ``load_seconds``; ``improve``:
+            its own); empty for the others.
     """
 
     map: Map

@@ -36,6 +36,7 @@ heuristics' plans instead.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import lru_cache
@@ -94,7 +95,9 @@ def policy(
 ) -> tuple[list[list[int]], dict]:
     """One walk per UAV from the policy's best flight (polished by the route local search with
     ``polish`` kicks, judged by ``objective``), and what the plan's ``details`` record; torch on
-    one thread meanwhile (:func:`one_thread`, as a decorator)."""
+    one thread meanwhile (:func:`one_thread`, as a decorator). ``details.load_seconds``: importing
+    torch and reading the weights, part of the time limit (seconds in a new process, none once loaded)."""
+    started = time.perf_counter()
     import torch
 
     from uavswarm.algorithms.generalist.policy import (
@@ -108,6 +111,7 @@ def policy(
 
     path = str(Path(checkpoint) if checkpoint else SHIPPED_CHECKPOINT)
     net = network(path)
+    load_seconds = time.perf_counter() - started
     layout = grid.layout
     generator = torch.Generator().manual_seed(seed)
     whole, deadline = deadline, Deadline(deadline.left() * POLISH_SHARE) if polish else deadline
@@ -140,6 +144,7 @@ def policy(
         "fallback_moves": best.fallback_moves,
         "flights": flown,
         "greedy_total_actions": greedy.total_actions,
+        "load_seconds": round(load_seconds, 3),
     }
     walks = walks_of(grid, best.actions)
     if polish:
