@@ -24,15 +24,21 @@ def save_checkpoint(path: Path, state: dict) -> None:
     os.replace(tmp, path)
 
 
-def load_checkpoint(path: Path) -> dict:
-    """Read a checkpoint written by :func:`save_checkpoint` (weights only: no code runs)."""
+def read_torch_file(path: Path, what: str, map_location: str = "cpu", remedy: str = ""):
+    """``torch.load`` of ``path``, weights only (no code runs); one error line naming ``what``
+    (and ending in ``remedy``) when torch cannot read it."""
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        return torch.load(path, map_location=map_location, weights_only=True)
     except Exception as error:  # torch raises many kinds (a text file: KeyError) for what it did not write
         raise UavswarmError(
-            f"{path}: not a readable checkpoint (not a file that torch.save wrote, or a damaged one: "
-            f"{type(error).__name__}); delete it to start afresh"
+            f"{path}: not a readable {what} (not a file that torch.save wrote, or a damaged one: "
+            f"{type(error).__name__}){remedy}"
         ) from None
+
+
+def load_checkpoint(path: Path) -> dict:
+    """Read a checkpoint written by :func:`save_checkpoint` (weights only: no code runs)."""
+    state = read_torch_file(path, "checkpoint", remedy="; delete it to start afresh")
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise UavswarmError(f"{path}: not a checkpoint of this version of uavswarm; delete it to start afresh")
     return state

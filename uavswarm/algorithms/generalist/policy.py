@@ -23,6 +23,7 @@ import torch
 from uavswarm.algorithms.generalist import flight, paths
 from uavswarm.algorithms.generalist.endgame import Endgame
 from uavswarm.errors import UavswarmError
+from uavswarm.rl.checkpoint import read_torch_file
 from uavswarm.task.maps import Map
 from uavswarm.task.turns import TurnCoverageEnv
 
@@ -335,13 +336,7 @@ def load_weights(path: str | Path, device: str = "cpu"):
     path = Path(path)
     if not path.is_file():
         raise UavswarmError(f"policy checkpoint {'not found' if not path.exists() else 'is not a file'}: {path}")
-    try:
-        saved = torch.load(path, map_location=device, weights_only=True)
-    except Exception as error:  # torch raises several kinds for a file that is not a checkpoint
-        raise UavswarmError(
-            f"{path}: not a readable policy checkpoint (not a file that torch.save wrote, or a damaged one: "
-            f"{type(error).__name__})"
-        ) from None
+    saved = read_torch_file(path, "policy checkpoint", device)
     if not isinstance(saved, dict) or saved.get("kind") != "generalist":
         raise UavswarmError(f"{path}: not a generalist policy checkpoint of this version of uavswarm")
     if saved.get("format") != WEIGHTS_FORMAT:
